@@ -1,0 +1,72 @@
+"""Advance the physics: control held constant over each control period.
+
+MuJoCo integrates at `scene.model.opt.timestep` (default 2 ms, semi-implicit
+Euler); the controllers run every `control_period` (delta = 0.05 s, Table
+6.1), which must be a whole number of physics steps.  Between two control
+instants the rotor forces stay constant (zero-order hold), which is the
+model `mjdmc.control.step_response` predicts with.
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from mjdmc.errors import ConfigError, SimulationError
+from mjdmc.plant.actuation import Actuation
+from mjdmc.plant.mixer import MixResult
+from mjdmc.plant.scene import Scene
+from mjdmc.plant.state import AgentStates, StateReader
+from mjdmc.sim.contacts import ContactMonitor
+
+
+def substeps_per_period(control_period: float, timestep: float) -> int:
+    """Number of physics steps in one control period; it must be whole."""
+    if not control_period > 0:
+        raise ConfigError(f"control.sample_time: expected a positive number, got {control_period}")
+    n = round(control_period / timestep)
+    if n < 1 or abs(n * timestep - control_period) > 1e-9 * max(1.0, control_period):
+        raise ConfigError(f"control.sample_time: {control_period} s is not a whole number of "
+                          f"physics timesteps ({timestep} s)")
+    return n
+
+
+class Simulation:
+    """A scene, its state reader, actuation, and contact monitor."""
+
+    def __init__(self, scene: Scene, control_period: float = 0.05, coriolis: bool = True):
+        self.scene = scene
+        self.control_period = control_period
+        self.substeps = substeps_per_period(control_period, scene.model.opt.timestep)
+        self.reader = StateReader(scene)
+        self.actuation = Actuation(scene.quad, coriolis=coriolis)
+        self.contacts = ContactMonitor(scene)
+        self.saturated_rotor_commands = 0
+        self._ctrl = scene.actuator_ids.reshape(-1)
+
+    @property
+    def time(self) -> float:
+        return float(self.scene.data.time)
+
+    def observe(self) -> AgentStates:
+        return self.reader.read()
+
+    def apply(self, axis_inputs: np.ndarray, states: AgentStates) -> MixResult:
+        """Mix (N, 4) axis inputs into rotor forces and hold them on the motors."""
+        result = self.actuation.rotor_forces(axis_inputs, states)
+        self.scene.data.ctrl[self._ctrl] = result.forces.reshape(-1)
+        self.saturated_rotor_commands += int(result.saturated.sum())
+        return result
+
+    def apply_rotor_forces(self, forces: np.ndarray) -> None:
+        """Hold (N, 4) rotor forces [N] directly (no mixing, clipped by ctrlrange)."""
+        self.scene.data.ctrl[self._ctrl] = np.asarray(forces, dtype=float).reshape(-1)
+
+    def advance(self) -> None:
+        """Integrate one control period."""
+        model, data = self.scene.model, self.scene.data
+        for _ in range(self.substeps):
+            mujoco.mj_step(model, data)
+            self.contacts.update()
+        if not np.all(np.isfinite(data.qpos)):
+            raise SimulationError(f"physics diverged at t = {data.time:.3f} s (non-finite qpos)")

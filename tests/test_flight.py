@@ -1,0 +1,96 @@
+"""Flights in MuJoCo that prove the plant follows the controller's linear model."""
+
+import numpy as np
+import pytest
+
+from mjdmc.control.hold import PositionHold
+from mjdmc.control.step_response import step_response
+from mjdmc.sim.loop import fly
+
+AXIS_INDEX = {"x": 0, "y": 1, "z": 2, "psi": 3}
+
+
+def output_of(traj, axis):
+    i = AXIS_INDEX[axis]
+    return traj["position"][:, 0, i] if i < 3 else traj["euler"][:, 0, 2]
+
+
+def test_quad_rests_level_on_its_landing_gear(make_sim, quad):
+    sim = make_sim([(0, 0, 0, 0.3)])
+    sim.apply_rotor_forces(np.zeros((1, 4)))
+    for _ in range(40):
+        sim.advance()
+    s = sim.observe()
+    assert abs(s.position[0, 2]) < 2e-3
+    assert np.all(np.abs(s.euler[0, :2]) < 1e-3)
+    assert abs(s.euler[0, 2] - 0.3) < 1e-3
+
+
+def test_pure_yaw_command_produces_no_roll_or_pitch(make_sim, open_loop, quad):
+    sim = make_sim([(0, 0, 2.0, 0.0)])
+    traj = fly(sim, open_loop([0.0, 0.0, 0.0, 1.0], hold_z=2.0), 2.0).arrays()
+    s = sim.observe()
+    assert np.max(np.abs(traj["euler"][:, 0, :2])) < 1e-3
+    assert np.all(np.abs(s.euler[0, :2]) < 1e-3)
+    assert s.euler[0, 2] == pytest.approx(0.5 * 1.0 * 2.0**2, rel=0.05)  # psi_ddot = u_psi
+    assert sim.saturated_rotor_commands == 0
+
+
+@pytest.mark.parametrize("axis, angle, moves", [("x", 1, (0, +1)), ("y", 0, (1, -1))])
+def test_pitch_and_roll_commands_turn_the_body_as_the_linear_model_says(make_sim, open_loop, axis, angle, moves):
+    """u_x = theta_ddot with x_ddot = +g theta; u_y = phi_ddot with y_ddot = -g phi."""
+    u = np.zeros(4)
+    u[AXIS_INDEX[axis]] = 0.5
+    sim = make_sim([(0, 0, 3.0, 0.0)])
+    fly(sim, open_loop(u, hold_z=3.0), 0.4)
+    s = sim.observe()
+    assert s.euler[0, angle] == pytest.approx(0.5 * 0.5 * 0.4**2, rel=0.05)
+    assert abs(s.euler[0, 1 - angle]) < 1e-6
+    moved, sign = moves
+    x_expected = sign * 9.81 * 0.5 * 0.4**4 / 24  # fourth integral of a constant
+    assert s.position[0, moved] == pytest.approx(x_expected, rel=0.1)
+
+
+def test_state_feedback_takes_off_to_one_metre_and_holds(make_sim, feedback):
+    sim = make_sim([(0.0, 0.0, 0.0, 0.0)])
+    traj = fly(sim, PositionHold(feedback, np.array([[0.0, 0.0, 1.0, 0.0]])), 15.0).arrays()
+    hold = traj["time"] >= 10.0
+    assert np.all(np.abs(traj["position"][hold, 0, 2] - 1.0) < 0.02)
+    assert np.all(np.abs(traj["position"][hold, 0, :2]) < 0.02)
+    assert np.max(np.abs(traj["euler"][:, 0, :2])) < 0.01
+    assert traj["position"][0, 0, 2] == pytest.approx(0.0, abs=2e-3)  # started on the ground
+
+
+@pytest.mark.parametrize("axis, step, yaw", [("x", 0.5, 0.0), ("y", 0.5, 0.0), ("z", 0.5, 0.0),
+                                              ("psi", 0.2, 0.0), ("x", 0.5, 0.5), ("y", 0.5, 0.5)])
+def test_small_steps_match_the_linear_closed_loop_step_response(make_sim, feedback, axis, step, yaw):
+    sim = make_sim([(0.0, 0.0, 2.0, yaw)])
+    target = np.array([[0.0, 0.0, 2.0, yaw]])
+    controller = PositionHold(feedback, target)
+    fly(sim, controller, 1.0)
+    i = AXIS_INDEX[axis]
+    controller.targets = target.copy()
+    controller.targets[0, i] += step
+    traj = fly(sim, controller, 12.0).arrays()
+    out = output_of(traj, axis) - target[0, i]
+    g = step_response(feedback.design.models[axis], feedback.design.gains[axis], 0.05, len(out))
+    predicted = np.concatenate([[0.0], g[:-1]]) * feedback.output_gain[i] * step
+    assert np.max(np.abs(out - predicted)) < 0.05 * step
+    assert out[-1] > 0.9 * step  # the step really happened
+
+
+@pytest.mark.parametrize("coriolis", [True, False])
+def test_coriolis_compensation_keeps_euler_rates_constant(make_sim, open_loop, coriolis):
+    """(3.17): with tau = C eta_dot + J tau_bar and tau_bar = 0, eta_ddot = 0 in MuJoCo."""
+    sim = make_sim([(0.0, 0.0, 5.0, 0.0)], coriolis=coriolis)
+    rates = np.array([0.2, -0.3, 1.5])  # body rates p, q, r [rad/s]
+    sim.scene.data.qvel[sim.scene.qvel_adr[0] + 3: sim.scene.qvel_adr[0] + 6] = rates
+    import mujoco
+    mujoco.mj_forward(sim.scene.model, sim.scene.data)
+    start = sim.observe().euler_rates[0]
+    fly(sim, open_loop([0.0, 0.0, 0.0, 0.0]), 0.5)
+    drift = np.max(np.abs(sim.observe().euler_rates[0] - start))
+    if coriolis:
+        assert drift < 0.02
+    else:
+        assert drift > 0.05

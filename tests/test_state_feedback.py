@@ -1,0 +1,87 @@
+import numpy as np
+import pytest
+
+from mjdmc.control.ackermann import ackermann
+from mjdmc.control.linear_model import AXES, axis_models, discretise
+from mjdmc.control.state_feedback import THESIS_POLES, design_feedback
+from mjdmc.control.step_response import closed_loop, step_response
+from mjdmc.errors import ConfigError
+
+TABLE_6_1 = {
+    "x": [-0.1019, -0.4077, 6, 4],
+    "y": [0.1019, 0.4077, 6, 4],
+    "z": [2, 4],
+    "psi": [1, 2],
+}
+
+
+def test_ackermann_reproduces_table_6_1_in_thesis_convention():
+    design = design_feedback(mass=2.0, gravity=9.81, convention="thesis")
+    for axis, expected in TABLE_6_1.items():
+        np.testing.assert_allclose(design.gains[axis], expected, atol=1e-4)
+
+
+@pytest.mark.parametrize("convention", ["thesis", "mujoco"])
+def test_closed_loop_eigenvalues_equal_requested_poles(convention):
+    design = design_feedback(mass=2.0, gravity=9.81, convention=convention)
+    for axis in AXES:
+        model = design.models[axis]
+        acl = model.A - model.B @ design.gains[axis].reshape(1, -1)
+        # a repeated pole of multiplicity n is only determined to ~eps**(1/n): compare polynomials
+        np.testing.assert_allclose(np.poly(acl), np.poly(THESIS_POLES[axis]), atol=1e-9)
+        np.testing.assert_allclose(np.linalg.eigvals(acl).real, THESIS_POLES[axis], atol=1e-3)
+
+
+def test_mujoco_convention_flips_the_gravity_coupling_of_x_and_y():
+    thesis = axis_models(2.0, 9.81, "thesis")
+    mujoco = axis_models(2.0, 9.81, "mujoco")
+    assert thesis["x"].A[1, 2] == -9.81 and mujoco["x"].A[1, 2] == 9.81
+    assert thesis["y"].A[1, 2] == 9.81 and mujoco["y"].A[1, 2] == -9.81
+
+
+def test_thesis_gains_destabilise_the_mujoco_plant():
+    """BRIEF §1: Table 6.1's K_x on the plant MuJoCo really is gives an unstable loop."""
+    mujoco = axis_models(2.0, 9.81, "mujoco")
+    acl = mujoco["x"].A - mujoco["x"].B @ np.array([TABLE_6_1["x"]])
+    assert np.max(np.linalg.eigvals(acl).real) > 0
+
+
+def test_ackermann_places_arbitrary_distinct_and_complex_poles():
+    model = axis_models(2.0, 9.81)["x"]
+    poles = [-1.0, -2.0, -1.5 + 0.5j, -1.5 - 0.5j]
+    k = ackermann(model.A, model.B, poles)
+    eig = np.linalg.eigvals(model.A - model.B @ k.reshape(1, -1))
+    np.testing.assert_allclose(np.sort_complex(eig), np.sort_complex(np.array(poles)), atol=1e-8)
+
+
+def test_ackermann_rejects_bad_input():
+    A = np.diag([1.0, 2.0])
+    with pytest.raises(ConfigError, match="not controllable"):
+        ackermann(A, np.array([1.0, 0.0]), [-1, -2])
+    with pytest.raises(ConfigError, match="expected 2 poles"):
+        ackermann(A, np.array([1.0, 1.0]), [-1])
+    with pytest.raises(ConfigError, match="conjugate"):
+        ackermann(A, np.array([1.0, 1.0]), [-1 + 1j, -2])
+
+
+def test_zoh_discretisation_of_a_double_integrator():
+    model = axis_models(2.0, 9.81)["z"]
+    Ad, Bd = discretise(model, 0.05)
+    np.testing.assert_allclose(Ad, [[1, 0.05], [0, 1]])
+    np.testing.assert_allclose(Bd.ravel(), [0.05**2 / 2 / 2.0, 0.05 / 2.0])
+
+
+def test_step_response_reaches_the_closed_loop_dc_gain():
+    design = design_feedback(2.0, 9.81)
+    for axis in AXES:
+        model, k = design.models[axis], design.gains[axis]
+        g = step_response(model, k, 0.05, 600)
+        Acl, Bd = closed_loop(model, k, 0.05)
+        dc = np.linalg.solve(np.eye(model.order) - Acl, Bd)[0, 0]
+        assert dc == pytest.approx(1 / k[0], rel=1e-9)
+        assert g[-1] == pytest.approx(dc, rel=1e-3)
+    # 95 % of the DC gain: poles (-1)^4 give 1 - e^-t (1 + t + t^2/2 + t^3/6) = 0.95 at t = 7.75 s
+    # (the thesis quotes "about 7.25 s"; see docs/plant.md).  n_p = 180 (9 s) covers it.
+    g = step_response(design.models["x"], design.gains["x"], 0.05, 180)
+    t95 = (np.argmax(g >= 0.95 / design.gains["x"][0]) + 1) * 0.05
+    assert t95 == pytest.approx(7.75, abs=0.051)
