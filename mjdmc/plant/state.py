@@ -37,6 +37,12 @@ class AgentStates:
     def n_agents(self) -> int:
         return self.position.shape[0]
 
+    def agent(self, i: int) -> "AgentStates":
+        """The state of agent i alone (arrays of one row)."""
+        rows = slice(i, i + 1)
+        return AgentStates(self.position[rows], self.velocity[rows], self.euler[rows],
+                           self.euler_rates[rows], self.body_rates[rows])
+
 
 def quat_to_euler(quat: np.ndarray) -> np.ndarray:
     """(N, 4) unit quaternions (w, x, y, z) -> (N, 3) Z-Y-X Euler angles (phi, theta, psi)."""

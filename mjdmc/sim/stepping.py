@@ -18,6 +18,7 @@ from mjdmc.plant.mixer import MixResult
 from mjdmc.plant.scene import Scene
 from mjdmc.plant.state import AgentStates, StateReader
 from mjdmc.sim.contacts import ContactMonitor
+from mjdmc.sim.distances import DistanceMonitor
 
 
 def substeps_per_period(control_period: float, timestep: float) -> int:
@@ -32,15 +33,18 @@ def substeps_per_period(control_period: float, timestep: float) -> int:
 
 
 class Simulation:
-    """A scene, its state reader, actuation, and contact monitor."""
+    """A scene, its state reader, actuation, and the contact and distance monitors
+    (updated after every physics step)."""
 
-    def __init__(self, scene: Scene, control_period: float = 0.05, coriolis: bool = True):
+    def __init__(self, scene: Scene, control_period: float = 0.05, coriolis: bool = True,
+                 safety_distance: float = 1.5):
         self.scene = scene
         self.control_period = control_period
         self.substeps = substeps_per_period(control_period, scene.model.opt.timestep)
         self.reader = StateReader(scene)
         self.actuation = Actuation(scene.quad, coriolis=coriolis)
         self.contacts = ContactMonitor(scene)
+        self.distances = DistanceMonitor(scene, safety_distance)
         self.saturated_rotor_commands = 0
         self._ctrl = scene.actuator_ids.reshape(-1)
 
@@ -68,5 +72,6 @@ class Simulation:
         for _ in range(self.substeps):
             mujoco.mj_step(model, data)
             self.contacts.update()
+            self.distances.update(data.time)
         if not np.all(np.isfinite(data.qpos)):
             raise SimulationError(f"physics diverged at t = {data.time:.3f} s (non-finite qpos)")

@@ -1,0 +1,84 @@
+"""Run metrics: formation, consensus time, distances, angles, solver statistics.
+
+Consensus time (BRIEF §10; the thesis: "the time it took for the quadcopters
+to reach the desired geometric formation in the x-y plane and reached the
+desired altitude").  Our definition: the formation error at time t is
+
+    e(t) = max_i max( |(p_i - p_bar) - (o_i - o_bar)|_xy , |z_i - z_d,i| ),
+
+p_bar and o_bar being the team's mean position and mean slot offset (the
+formation is leaderless, so slots are relative to the team's centre); the
+consensus time is the first control instant after which e stays at or
+below the tolerance (default 0.05 m) until the end of the run, or None.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from mjdmc.control.linear_model import AXES
+
+DEFAULT_CONSENSUS_TOLERANCE = 0.05  # [m]
+
+
+def formation_error(position: np.ndarray, offsets: np.ndarray, altitudes: np.ndarray) -> np.ndarray:
+    """(T,) formation error e(t) [m] of positions (T, N, 3)."""
+    xy = position[:, :, :2] - position[:, :, :2].mean(axis=1, keepdims=True)
+    slots = offsets - offsets.mean(axis=0)
+    planar = np.linalg.norm(xy - slots, axis=2)
+    vertical = np.abs(position[:, :, 2] - altitudes)
+    return np.maximum(planar, vertical).max(axis=1)
+
+
+def consensus_time(time: np.ndarray, error: np.ndarray, tolerance: float = DEFAULT_CONSENSUS_TOLERANCE) -> float | None:
+    """First time after which `error` stays <= tolerance; None if it ends above."""
+    above = np.flatnonzero(error > tolerance)
+    if len(above) == 0:
+        return float(time[0])
+    if above[-1] == len(error) - 1:
+        return None
+    return float(time[above[-1] + 1])
+
+
+def solve_time_stats(agents) -> dict[str, dict[str, float]]:
+    """Per axis: mean, p50, p99 of the per-step computation time [ms] over all agents."""
+    stats = {}
+    for k, axis in enumerate(AXES):
+        samples = np.concatenate([np.asarray(a.log.solve_time[k]) for a in agents]) * 1e3
+        stats[axis] = {"mean": float(samples.mean()), "p50": float(np.percentile(samples, 50)),
+                       "p99": float(np.percentile(samples, 99))}
+    return stats
+
+
+def summarise(name: str, traj: dict, sim, team, wall_time: float,
+              tolerance: float = DEFAULT_CONSENSUS_TOLERANCE) -> dict:
+    """The metrics of one run (positions from MuJoCo's state, distances at physics rate)."""
+    duration = float(len(traj["time"]) * sim.control_period)
+    error = formation_error(traj["position"], team.offsets, team.altitudes)
+    dist = sim.distances
+    euler, inputs = traj["euler"], traj["inputs"]
+    return {
+        "scenario": name,
+        "n_agents": int(traj["position"].shape[1]),
+        "duration_s": duration,
+        "consensus_tolerance_m": tolerance,
+        "consensus_time_s": consensus_time(traj["time"], error, tolerance),
+        "min_pair_distance_m": dist.min_pair_distance if dist.min_pair else None,
+        "min_pair": list(dist.min_pair) if dist.min_pair else None,
+        "min_pair_time_s": dist.min_pair_time,
+        "pair_min_distance_m": dist.pair_minima(),
+        "safety_violation_s": dist.safety_violation_time,
+        "min_obstacle_clearance_m": dist.min_obstacle_clearance,
+        "quad_contacts": sim.contacts.counts.quad_steps,
+        "obstacle_contacts": sim.contacts.counts.obstacle_steps,
+        "max_abs_roll_rad": float(np.max(np.abs(euler[:, :, 0]))),
+        "max_abs_pitch_rad": float(np.max(np.abs(euler[:, :, 1]))),
+        "final_formation_error_m": float(error[-1]),
+        "final_yaw_rad": euler[-1, :, 2].tolist(),
+        "max_abs_input": {a: float(np.max(np.abs(inputs[:, :, k]))) for k, a in enumerate(AXES)},
+        "qp_failures": int(sum(a.log.softened for a in team.agents)),
+        "saturated_rotor_commands": sim.saturated_rotor_commands,
+        "solve_time_ms": solve_time_stats(team.agents),
+        "wall_time_s": wall_time,
+        "realtime_factor": duration / wall_time if wall_time > 0 else None,
+    }

@@ -1,0 +1,189 @@
+import numpy as np
+import pytest
+
+from mjdmc.control.consensus import (desired_from_neighbours, has_spanning_tree, information_step,
+                                     validate_adjacency)
+from mjdmc.control.dmc_config import DmcConfig
+from mjdmc.control.dynamic_matrix import AxisDmcModel, dynamic_matrix
+from mjdmc.control.formation import altitudes, relative_offsets, ring_offsets
+from mjdmc.control.optimizer import MoveOptimizer
+from mjdmc.control.prediction import FreeResponse
+from mjdmc.control.step_response import closed_loop, step_response
+from mjdmc.errors import ConfigError
+from mjdmc.studies import FIVE_A, FIVE_B, RING, SPANNING_TREE, STRONGLY_CONNECTED
+
+TOPOLOGIES = {"ring": RING, "strongly_connected": STRONGLY_CONNECTED, "spanning_tree": SPANNING_TREE,
+              "5a": FIVE_A, "5b": FIVE_B}
+
+
+@pytest.fixture(scope="module")
+def x_axis(feedback):
+    design = feedback.design
+    return design.models["x"], design.gains["x"], step_response(design.models["x"], design.gains["x"], 0.05, 180)
+
+
+def test_dynamic_matrix_is_lower_triangular_toeplitz_of_the_step_response(x_axis):
+    _, _, g = x_axis
+    G = dynamic_matrix(g, 3)
+    assert G.shape == (180, 3)
+    for k in range(180):
+        for q in range(3):
+            assert G[k, q] == (g[k - q] if k >= q else 0.0)
+
+
+def test_ring_offsets_reproduce_the_chapter_2_example():
+    r = ring_offsets(6, 10.0)
+    printed = [(0, 0), (-5, 8.6), (-15, 8.6), (-20, 0), (-15, -8.6), (-5, -8.6)]
+    # the thesis prints 10 sin 60 deg = 8.660 as 8.6
+    np.testing.assert_allclose(r, printed, atol=0.07)
+    np.testing.assert_allclose(np.abs(r[1, 1]), 10 * np.sin(np.pi / 3), atol=1e-12)
+    rel = relative_offsets(r)
+    np.testing.assert_allclose(rel[1, 3], r[3] - r[1])  # x_r,ij = r_j1 - r_i1 (2.12)
+
+
+def test_altitudes_and_their_validation():
+    np.testing.assert_allclose(altitudes(4, 15.0, 2.0), [15, 17, 19, 21])
+    with pytest.raises(ConfigError, match="formation.altitude"):
+        altitudes(4, -1.0)
+    with pytest.raises(ConfigError, match="formation.radius"):
+        ring_offsets(4, 0.0)
+
+
+def test_first_move_equals_the_analytic_4_9_solution_with_barrier_weight_zero(x_axis):
+    _, _, g = x_axis
+    model = AxisDmcModel.build(g, 2, 1.001)
+    G = model.G
+    R = 0.001 * np.diag(np.diag(G.T @ G))  # lambda multiplies the diagonal of G^T G
+    rng = np.random.default_rng(1)
+    for _ in range(5):
+        e = rng.normal(scale=2.0, size=180)
+        analytic = np.linalg.solve(G.T @ G + R, G.T @ e)
+        moves = MoveOptimizer(model, "barrier", barrier_weight=0.0).solve(e, -12.0, 12.0).moves
+        assert moves[0] == pytest.approx(analytic[0], abs=1e-6)
+
+
+def test_barrier_solution_is_strictly_inside_the_bounds_and_stationary(x_axis):
+    _, _, g = x_axis
+    model = AxisDmcModel.build(g, 2, 1.001)
+    e = np.full(180, 50.0)  # would need moves far beyond the bounds
+    lower, upper = -0.5, 0.3
+    sol = MoveOptimizer(model, "barrier", barrier_weight=1.0).solve(e, lower, upper)
+    x = sol.moves
+    assert np.all(x > lower) and np.all(x < upper)
+    grad = model.hessian @ x - model.G.T @ e + 1.0 * (1 / (upper - x) - 1 / (x - lower))
+    assert np.max(np.abs(grad)) < 1e-4 * np.max(np.abs(model.G.T @ e))
+    assert sol.qp_calls == 0 and sol.status == "optimal"
+
+
+def test_hard_bounds_mode_is_a_box_qp(x_axis):
+    _, _, g = x_axis
+    model = AxisDmcModel.build(g, 1, 1.001)
+    e = np.full(180, 50.0)
+    sol = MoveOptimizer(model, "hard").solve(e, -0.5, 0.3)
+    assert sol.moves[0] == pytest.approx(0.3, abs=1e-6)  # 1-D: the clipped unconstrained optimum
+    assert sol.qp_calls == 1
+    inside = MoveOptimizer(model, "hard").solve(np.full(180, 0.01), -0.5, 0.3)
+    assert inside.moves[0] == pytest.approx(model.unconstrained_moves(np.full(180, 0.01))[0], abs=1e-6)
+
+
+@pytest.mark.parametrize("mode", ["barrier", "hard"])
+def test_output_constraints_are_hard_and_infeasible_ones_are_softened(x_axis, mode):
+    _, _, g = x_axis
+    model = AxisDmcModel.build(g, 2, 1.001)
+    e = np.full(180, 5.0)
+    A = model.G[:60]  # the predicted rise over the first 3 s ...
+    free_rise = np.max(A @ MoveOptimizer(model, mode).solve(e, -1.0, 1.0).moves)
+    b = np.full(60, 0.5 * free_rise)  # ... limited to half of what it would be
+    sol = MoveOptimizer(model, mode).solve(e, -1.0, 1.0, A, b)
+    assert sol.status == "optimal" and sol.qp_calls >= 1
+    assert np.all(A @ sol.moves <= b + 1e-6)
+    assert np.max(A @ sol.moves) > 0.99 * b[0]  # the constraint is active, not vacuous
+    # rise >= 20 m in 10 steps cannot be met with moves within [-1, 1]
+    infeasible = MoveOptimizer(model, mode).solve(e, -1.0, 1.0, -model.G[9:10], np.array([-20.0]))
+    assert infeasible.status == "softened"
+    assert np.all(np.abs(infeasible.moves) <= 1.0)
+
+
+def test_bad_dmc_configuration_is_rejected():
+    with pytest.raises(ConfigError, match="control.solver: expected one of the installed"):
+        DmcConfig(solver="no_such_solver")
+    with pytest.raises(ConfigError, match="control.move_suppression"):
+        DmcConfig(move_suppression=0.5)  # fails when the axis model is built
+        AxisDmcModel.build(np.ones(3), 1, 0.5)
+    with pytest.raises(ConfigError, match="control.control_horizon"):
+        DmcConfig(control_horizon=0)
+    with pytest.raises(ConfigError, match="control.setpoint_filter"):
+        DmcConfig(setpoint_filter=1.0)
+    with pytest.raises(ConfigError, match="topology.consensus"):
+        DmcConfig(consensus="mean")
+    with pytest.raises(ConfigError, match="control.move_suppression: expected a number or a table"):
+        DmcConfig(move_suppression={"x": 1.1})
+
+
+def test_prediction_is_exact_on_the_linear_plant(x_axis):
+    """(4.13)-(4.14) with the exact model: the one-step prediction has no error."""
+    model, k, g = x_axis
+    Acl, Bd = closed_loop(model, k, 0.05)
+    s = np.zeros((4, 1))
+    v = 0.0
+    pred = FreeResponse(g, 0.0)
+    rng = np.random.default_rng(2)
+    for _ in range(100):
+        assert abs(pred.correct(s[0, 0])) < 1e-9
+        move = rng.normal(scale=0.1)
+        v += move
+        pred.apply(move)
+        pred.shift()
+        s = Acl @ s + Bd * v
+
+
+def test_topologies_without_a_spanning_tree_are_rejected():
+    two_pairs = [[0, 1, 0, 0], [1, 0, 0, 0], [0, 0, 0, 1], [0, 0, 1, 0]]
+    assert not has_spanning_tree(np.array(two_pairs))
+    with pytest.raises(ConfigError, match="no directed spanning tree"):
+        validate_adjacency(two_pairs, 4)
+    with pytest.raises(ConfigError, match="expected a square matrix"):
+        validate_adjacency([[0, 1, 0], [1, 0, 1]], 2)
+    with pytest.raises(ConfigError, match="expected 4x4 for 4 agents"):
+        validate_adjacency([[0, 1], [1, 0]], 4)
+    with pytest.raises(ConfigError, match="self edges"):
+        validate_adjacency([[1, 1], [1, 0]], 2)
+    for adjacency in TOPOLOGIES.values():
+        assert has_spanning_tree(np.array(adjacency))
+
+
+def _formation_error(x, offsets):
+    return np.max(np.abs((x - x.mean(0)) - (offsets - offsets.mean(0))))
+
+
+@pytest.mark.parametrize("name", TOPOLOGIES)
+def test_information_states_converge_for_every_topology(name):
+    """Reading (a) of (4.3): xi_i <- xi_i + delta sum_j a_ij (xi_j - xi_i - r_ij)."""
+    a = np.array(TOPOLOGIES[name], dtype=float)
+    n = len(a)
+    offsets = ring_offsets(n, 7.5)
+    rel = relative_offsets(offsets)
+    xi = np.random.default_rng(3).uniform(-10, 10, (n, 2))
+    for _ in range(int(300 / 0.05)):
+        xi = information_step(xi, a, rel, 0.05)
+    assert _formation_error(xi, offsets) < 1e-6
+
+
+@pytest.mark.parametrize("reading", ["euler_step", "normalised"])
+@pytest.mark.parametrize("name", TOPOLOGIES)
+def test_desired_position_readings_converge_for_every_topology(name, reading):
+    """Agents that track their desired positions with a first-order lag (5 % of the way per step,
+    a 1 s time constant) reach the formation; a root stays put."""
+    a = np.array(TOPOLOGIES[name], dtype=float)
+    n = len(a)
+    offsets = ring_offsets(n, 7.5)
+    rel = relative_offsets(offsets)
+    start = np.random.default_rng(4).uniform(-10, 10, (n, 2))
+    x = start.copy()
+    for _ in range(20000):
+        desired = np.array([desired_from_neighbours(x[i], x[a[i] == 1], rel[i, a[i] == 1], reading, 0.05)
+                            for i in range(n)])
+        x = x + 0.05 * (desired - x)
+    assert _formation_error(x, offsets) < 1e-6
+    for root in np.flatnonzero(a.sum(1) == 0):
+        np.testing.assert_allclose(x[root], start[root])

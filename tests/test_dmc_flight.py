@@ -1,0 +1,103 @@
+"""The thesis' studies without avoidance, flown in MuJoCo (numbers in docs/dmc_studies.md)."""
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from mjdmc.control.linear_model import AXES
+from mjdmc.studies import STUDIES, run_study
+
+SMALL_ANGLE = 0.245  # [rad] the linear model's validity bound (Appendix C)
+
+
+@pytest.fixture(scope="module")
+def baseline():
+    return run_study(STUDIES["baseline"])
+
+
+def pair_minimum(traj, i, j):
+    d = np.linalg.norm(traj["position"][:, i - 1] - traj["position"][:, j - 1], axis=1)
+    return d.min(), traj["time"][d.argmin()]
+
+
+def test_baseline_takes_off_reaches_the_ring_at_15_m_and_reports_consensus(baseline):
+    metrics, traj, team = baseline
+    assert np.all(traj["position"][0, :, 2] < 0.01)  # started on the ground
+    final = traj["position"][-1]
+    np.testing.assert_allclose(final[:, 2], 15.0, atol=0.05)
+    radii = np.linalg.norm(final[:, :2] - final[:, :2].mean(0), axis=1)
+    np.testing.assert_allclose(radii, 7.5, atol=0.05)
+    assert metrics["consensus_time_s"] is not None and metrics["consensus_time_s"] < metrics["duration_s"]
+    assert metrics["final_formation_error_m"] < 0.05
+    # yaw agrees on a common value (the mean start yaw; the thesis reports 0)
+    assert np.ptp(metrics["final_yaw_rad"]) < 0.01
+
+
+def test_commands_sent_to_the_mixer_stay_within_the_control_limits(baseline):
+    metrics, traj, team = baseline
+    limits = team.agents[0].design.config.limits.per_axis
+    assert np.all(np.abs(traj["inputs"]) <= limits + 1e-9)
+    assert metrics["max_abs_input"]["z"] > 0.9 * limits[2]  # the thrust limit is really reached
+    assert metrics["saturated_rotor_commands"] == 0
+
+
+def test_baseline_reproduces_the_q2_q3_conflict_and_the_physics_sees_it(baseline):
+    metrics, traj, _ = baseline
+    d23, _ = pair_minimum(traj, 2, 3)
+    assert d23 < 1.5  # thesis: 0.0573 m
+    assert metrics["safety_violation_s"] > 0
+    assert metrics["quad_contacts"] > 0  # they touch in MuJoCo
+    assert metrics["max_abs_roll_rad"] < SMALL_ANGLE and metrics["max_abs_pitch_rad"] < SMALL_ANGLE
+
+
+def test_solve_times_are_recorded_for_every_axis_and_step(baseline):
+    metrics, traj, team = baseline
+    for agent in team.agents:
+        assert all(len(agent.log.solve_time[k]) == len(traj["time"]) for k in range(4))
+    for axis in AXES:
+        stats = metrics["solve_time_ms"][axis]
+        assert 0 < stats["p50"] <= stats["p99"]
+
+
+def test_spanning_tree_root_holds_and_the_others_form_the_ring_around_it():
+    metrics, traj, team = run_study(STUDIES["spanning_tree"])
+    root = traj["position"][:, 0, :2]
+    assert np.max(np.linalg.norm(root - root[0], axis=1)) < 0.5
+    assert metrics["consensus_time_s"] is not None
+    final = traj["position"][-1]
+    slots = final[0, :2] + team.offsets  # offsets are relative to agent 1's slot
+    np.testing.assert_allclose(final[:, :2], slots, atol=0.05)
+
+
+def test_strongly_connected_topology_reaches_consensus():
+    metrics, _, _ = run_study(STUDIES["strongly_connected"])
+    assert metrics["consensus_time_s"] is not None
+
+
+def test_3d_formation_stacks_altitudes_in_2_m_steps():
+    metrics, traj, _ = run_study(STUDIES["3d_formation"])
+    np.testing.assert_allclose(traj["position"][-1, :, 2], [15, 17, 19, 21], atol=0.05)
+    assert metrics["consensus_time_s"] is not None
+    assert metrics["quad_contacts"] == 0  # thesis: no collision without avoidance
+
+
+@pytest.mark.parametrize("name", ["5agents_a", "5agents_b"])
+def test_five_agent_studies_reach_consensus(name):
+    metrics, _, _ = run_study(STUDIES[name])
+    assert metrics["n_agents"] == 5
+    assert metrics["consensus_time_s"] is not None
+
+
+def test_same_study_gives_the_same_trajectory():
+    short = replace(STUDIES["baseline"], duration=5.0)
+    _, a, _ = run_study(short)
+    _, b, _ = run_study(short)
+    np.testing.assert_array_equal(a["position"], b["position"])
+    np.testing.assert_array_equal(a["inputs"], b["inputs"])
+
+
+def test_hard_bounds_mode_flies_within_the_limits():
+    from mjdmc.studies import variant
+    metrics, traj, team = run_study(replace(variant(STUDIES["baseline"], input_constraint="hard"), duration=20.0))
+    assert np.all(np.abs(traj["inputs"]) <= team.agents[0].design.config.limits.per_axis + 1e-9)
