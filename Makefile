@@ -14,7 +14,7 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 demo: $(STAMP)
-	$(BIN)/mjdmc demo --out out/demo
+	$(BIN)/mjdmc run scenarios/thesis/case2.toml --out out/case2
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q

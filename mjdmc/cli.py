@@ -1,4 +1,4 @@
-"""Command line: `mjdmc demo`.
+"""Command line: `mjdmc run SCENARIO.toml`.
 
 Exit codes: 0 success, 2 bad input (one line naming the field), 1 runtime failure.
 """
@@ -15,23 +15,22 @@ from mjdmc.errors import ConfigError, MjdmcError
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="mjdmc", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
-    demo = sub.add_parser("demo", help="fly the thesis' four agents from the ground to 15 m (headless)")
-    demo.add_argument("--out", type=Path, default=Path("out/demo"), help="output folder (default out/demo)")
-    demo.add_argument("--duration", type=float, default=30.0, help="simulated seconds (default 30)")
+    run = sub.add_parser("run", help="fly a scenario file headless and write its outputs")
+    run.add_argument("scenario", type=Path, help="scenario file (TOML)")
+    run.add_argument("--out", type=Path, help="output folder (default out/<scenario name>)")
+    run.add_argument("--duration", type=float, help="override the simulated seconds")
+    run.add_argument("--seed", type=int, help="override the seed")
+    run.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY.PATH=VALUE",
+                     help="override a scenario key (repeatable); list items by 1-based number")
+    run.add_argument("--quiet", action="store_true", help="no progress bar or summary")
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     try:
-        if args.command == "demo":
-            from mjdmc.demo import run_demo
-
-            metrics = run_demo(args.out, args.duration)
-            width = max(map(len, metrics))
-            for key, value in metrics.items():
-                print(f"{key:<{width}}  {value}")
-            print(f"wrote {args.out}/metrics.json and {args.out}/trajectory.npz")
+        if args.command == "run":
+            return _run(args)
     except ConfigError as err:
         print(f"mjdmc: error: {err}", file=sys.stderr)
         return 2
@@ -39,6 +38,45 @@ def main(argv: list[str] | None = None) -> int:
         print(f"mjdmc: failed: {err}", file=sys.stderr)
         return 1
     return 0
+
+
+def _run(args) -> int:
+    from mjdmc.run import load_scenario, simulate, write_outputs
+
+    overrides = list(args.overrides)
+    if args.duration is not None:
+        overrides.append(f"duration={args.duration!r}")
+    if args.seed is not None:
+        overrides.append(f"seed={args.seed}")
+    scenario = load_scenario(args.scenario, overrides)
+    out = args.out if args.out is not None else Path("out") / scenario.name
+    steps = int(round(scenario.duration / scenario.control.sample_time))
+    from tqdm import tqdm
+
+    with tqdm(total=steps, desc=scenario.name, unit="step", disable=args.quiet or None, leave=False) as bar:
+        result = simulate(scenario, on_step=bar.update)
+    write_outputs(out, result)
+    if not args.quiet:
+        print(summary_table(result.metrics))
+        print(f"wrote {out}/metrics.json, {out}/timeseries.npz, {out}/scenario.json")
+    return 0
+
+
+def summary_table(metrics: dict) -> str:
+    """The scalar metrics as an aligned two-column table."""
+    rows = [(k, v) for k, v in metrics.items() if not isinstance(v, dict)]
+    rows += [(f"solve_time_ms.{a}", f"mean {s['mean']:.3f}  p50 {s['p50']:.3f}  p99 {s['p99']:.3f}")
+             for a, s in metrics.get("solve_time_ms", {}).items()]
+    width = max(len(k) for k, _ in rows)
+    return "\n".join(f"{k:<{width}}  {_fmt(v)}" for k, v in rows)
+
+
+def _fmt(v) -> str:
+    if isinstance(v, float):
+        return f"{v:.4g}"
+    if isinstance(v, list):
+        return "[" + ", ".join(_fmt(x) for x in v) + "]"
+    return "null" if v is None else str(v)
 
 
 if __name__ == "__main__":

@@ -91,17 +91,25 @@ def test_output_constraints_are_hard_and_infeasible_ones_are_softened(x_axis, mo
     _, _, g = x_axis
     model = AxisDmcModel.build(g, 2, 1.001)
     e = np.full(180, 5.0)
-    A = model.G[:60]  # the predicted rise over the first 3 s ...
-    free_rise = np.max(A @ MoveOptimizer(model, mode).solve(e, -1.0, 1.0).moves)
-    b = np.full(60, 0.5 * free_rise)  # ... limited to half of what it would be
-    sol = MoveOptimizer(model, mode).solve(e, -1.0, 1.0, A, b)
+    G = model.G
+    free_rise = np.max(G[:60] @ MoveOptimizer(model, mode).solve(e, -1.0, 1.0).moves)
+    low, high = np.full(180, -np.inf), np.full(180, np.inf)
+    high[:60] = 0.5 * free_rise  # the predicted rise over the first 3 s limited to half of what it would be
+    sol = MoveOptimizer(model, mode).solve(e, -1.0, 1.0, low, high)
     assert sol.status == "optimal" and sol.qp_calls >= 1
-    assert np.all(A @ sol.moves <= b + 1e-6)
-    assert np.max(A @ sol.moves) > 0.99 * b[0]  # the constraint is active, not vacuous
-    # rise >= 20 m in 10 steps cannot be met with moves within [-1, 1]
-    infeasible = MoveOptimizer(model, mode).solve(e, -1.0, 1.0, -model.G[9:10], np.array([-20.0]))
+    assert np.all(G[:60] @ sol.moves <= high[:60] + 1e-6)
+    assert np.max(G[:60] @ sol.moves) > 0.99 * high[0]  # the constraint is active, not vacuous
+    # a rise >= 20 m by step 10 cannot be met with moves within [-1, 1]: the least relaxation
+    # is 20 m minus the largest reachable rise, G[9] @ (1, 1)
+    low, high = np.full(180, -np.inf), np.full(180, np.inf)
+    low[9] = 20.0
+    infeasible = MoveOptimizer(model, mode).solve(e, -1.0, 1.0, low, high)
     assert infeasible.status == "softened"
-    assert np.all(np.abs(infeasible.moves) <= 1.0)
+    reachable = model.G[9] @ np.ones(2)
+    bound = 1.0 if mode == "hard" else 1.0 - 1e-3 * 2.0  # the barrier's phase 1 keeps 0.1 % inside
+    assert infeasible.relaxation == pytest.approx(20.0 - model.G[9] @ np.full(2, bound), rel=1e-4)
+    assert model.G[9] @ infeasible.moves >= 20.0 - infeasible.relaxation - 1e-6
+    assert np.all(np.abs(infeasible.moves) <= 1.0) and reachable < 20.0
 
 
 def test_bad_dmc_configuration_is_rejected():

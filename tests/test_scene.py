@@ -55,13 +55,13 @@ def test_sixty_four_quad_scene_builds_and_steps():
 
 @pytest.mark.parametrize("config, message", [
     (dict(starts=()), "expected at least 1 agent"),
-    (dict(starts=((0, 0, 0, 0), (0.5, 0, 0, 0))), r"agents\[1\].start and agents\[2\].start are 0.500 m apart"),
+    (dict(starts=((0, 0, 0, 0), (0.5, 0, 0, 0))), r"agents.1.start and agents.2.start are 0.500 m apart"),
     (dict(starts=((0, 0, 0),)), r"agents.start: expected \[x, y, z, psi\]"),
-    (dict(starts=((0, 0, -1, 0),)), r"agents\[1\].start: z = -1.0 is below the ground"),
-    (dict(starts=((0, 0, 0, 0),), obstacles=(Obstacle((5, 5, 5), 0.0),)), r"obstacles\[1\].radius: .* got 0.0"),
-    (dict(starts=((0, 0, 0, 0),), obstacles=(Obstacle((5, 5, 5), -2.0),)), r"obstacles\[1\].radius: .* got -2.0"),
+    (dict(starts=((0, 0, -1, 0),)), r"agents.1.start: z = -1.0 is below the ground"),
+    (dict(starts=((0, 0, 0, 0),), obstacles=(Obstacle((5, 5, 5), 0.0),)), r"obstacles.1.radius: .* got 0.0"),
+    (dict(starts=((0, 0, 0, 0),), obstacles=(Obstacle((5, 5, 5), -2.0),)), r"obstacles.1.radius: .* got -2.0"),
     (dict(starts=((2, -2, 7, 0),), obstacles=(Obstacle((2, -2, 8), 2.0),)),
-     r"agents\[1\].start \[2.0, -2.0, 7.0\] is inside obstacles\[1\] \(centre \[2.0, -2.0, 8.0\], radius 2.0\)"),
+     r"agents.1.start \[2.0, -2.0, 7.0\] is inside obstacles.1 \(centre \[2.0, -2.0, 8.0\], radius 2.0\)"),
     (dict(starts=((0, 0, 0, 0),), timestep=0.0), "physics.timestep: expected a positive number, got 0.0"),
 ])
 def test_bad_input_raises_the_package_error_naming_the_value(config, message):

@@ -35,7 +35,10 @@ from mjdmc.errors import ConfigError
 
 def validate_adjacency(adjacency, n_agents: int) -> np.ndarray:
     """Check shape, entries and reachability; return the adjacency as a float array."""
-    a = np.asarray(adjacency, dtype=float)
+    try:
+        a = np.asarray(adjacency, dtype=float)
+    except ValueError:
+        raise ConfigError("topology.adjacency: expected a square matrix, got rows of different lengths") from None
     if a.ndim != 2 or a.shape[0] != a.shape[1]:
         raise ConfigError(f"topology.adjacency: expected a square matrix, got shape {a.shape}")
     if a.shape[0] != n_agents:

@@ -11,6 +11,14 @@ Per control step (Algorithm 1 without avoidance, Fig. 5.5):
    the prediction (4.13) and shift it;
 3. output u = u_f + u_mpc per axis, u_f = -K s from (4.1).
 
+With avoidance (`mjdmc.control.avoidance`), step 2 first corrects every
+axis' prediction, then turns the x, y, z predictions and the neighbours'
+positions into output bounds, which become rows of G (5.4)-(5.5).
+
+Computation time per axis (Table 6.2's "formulate the optimisation
+function, formulate the constraints, solve"): the axis' own work plus the
+shared consensus and constraint generation, counted on every axis.
+
 Start (our choice, documented in docs/dmc.md): u_mpc starts at the hold
 input K[0] y(0), so an agent at rest at its start pose is at equilibrium
 and the constant initial free response y(0) is exact.
@@ -20,10 +28,9 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
-from typing import Protocol
-
 import numpy as np
 
+from mjdmc.control.avoidance import AgentAvoidance
 from mjdmc.control.consensus import desired_from_neighbours
 from mjdmc.control.dmc_config import DmcConfig
 from mjdmc.control.dynamic_matrix import AxisDmcModel
@@ -34,12 +41,6 @@ from mjdmc.control.prediction import FreeResponse
 from mjdmc.control.state_feedback import StateFeedback, axis_states
 from mjdmc.control.step_response import step_response
 from mjdmc.plant.state import AgentStates
-
-
-class OutputConstraints(Protocol):
-    """Supplies rows A du <= b for one agent and axis (the avoidance issue adds these)."""
-
-    def rows(self, axis: int, free: np.ndarray, G: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None: ...
 
 
 @dataclass(frozen=True)
@@ -67,6 +68,7 @@ class AgentLog:
 
     solve_time: list[list[float]] = field(default_factory=lambda: [[] for _ in AXES])
     softened: int = 0
+    inexact: int = 0
     qp_calls: int = 0
     newton_iterations: int = 0
 
@@ -75,7 +77,7 @@ class DmcAgent:
     """The DMC controller of agent `index` (0-based)."""
 
     def __init__(self, index: int, design: DmcDesign, start: np.ndarray, relative: np.ndarray,
-                 altitude: float, constraints: OutputConstraints | None = None):
+                 altitude: float, avoidance: AgentAvoidance | None = None):
         """`start` (x, y, z, psi); `relative` (d, 2): x_r,ij = o_j - o_i for each in-neighbour j in order."""
         self.index = index
         self.design = design
@@ -83,7 +85,7 @@ class DmcAgent:
         self.start = np.asarray(start, dtype=float)
         self.relative = np.asarray(relative, dtype=float).reshape(-1, 2)
         self.altitude = float(altitude)
-        self.constraints = constraints
+        self.avoidance = avoidance
         self._gains = [design.feedback.design.gains[a] for a in AXES]
         outputs = self.start.copy()
         self.u_mpc = design.feedback.output_gain * outputs
@@ -125,31 +127,45 @@ class DmcAgent:
 
     def step(self, own: AgentStates, inbox: list[Message]) -> np.ndarray:
         """Axis inputs (4,) u = u_f + u_mpc for this control step."""
+        tic = time.perf_counter()
         self.desired = desired = self.desired_positions(own, inbox)
         s = axis_states(own)
+        states = [s[axis][0] for axis in AXES]
+        for prediction, state in zip(self.predictions, states):
+            prediction.correct(state[0])  # (4.14)
+        lower = upper = None
+        if self.avoidance is not None:
+            neighbours = np.array([m.position for m in inbox]).reshape(-1, 3)
+            free_xyz = np.array([p.free() for p in self.predictions[:3]])
+            lower, upper = self.avoidance.bounds(own.position[0], free_xyz, neighbours)
+        shared = time.perf_counter() - tic  # consensus and constraint generation, counted on every axis
         command = np.empty(4)
-        for k, axis in enumerate(AXES):
+        for k in range(4):
             tic = time.perf_counter()
-            state = s[axis][0]
+            state, prediction = states[k], self.predictions[k]
             u_f = -(state @ self._gains[k])
             y = state[0]
-            prediction = self.predictions[k]
-            prediction.correct(y)
             free = prediction.free()
-            setpoints = y + (desired[k] - y) * self._approach
-            error = setpoints - free
-            lower = -self._upper[k] - self.u_mpc[k] - u_f
-            upper = self._upper[k] - self.u_mpc[k] - u_f
-            rows = None if self.constraints is None else self.constraints.rows(k, free, self.design.axes[k].G)
-            A, b = rows if rows is not None else (None, None)
-            solution = self.optimizers[k].solve(error, lower, upper, A, b)
+            error = y + (desired[k] - y) * self._approach - free  # (4.4)-(4.5)
+            lower_rate = -self._upper[k] - self.u_mpc[k] - u_f  # (5.7)-(5.8)
+            upper_rate = self._upper[k] - self.u_mpc[k] - u_f
+            rows = (None, None)
+            if lower is not None and k < 3:
+                rows = output_rows(free, lower[k], upper[k])
+            solution = self.optimizers[k].solve(error, lower_rate, upper_rate, *rows)
             move = solution.moves[0]
-            self.u_mpc[k] += move
-            prediction.apply(move)
+            self.u_mpc[k] += move  # (4.10)
+            prediction.apply(move)  # (4.13)
             prediction.shift()
             command[k] = u_f + self.u_mpc[k]
-            self.log.solve_time[k].append(time.perf_counter() - tic)
+            self.log.solve_time[k].append(time.perf_counter() - tic + shared)
             self.log.softened += solution.status == "softened"
+            self.log.inexact += solution.status == "inexact"
             self.log.qp_calls += solution.qp_calls
             self.log.newton_iterations += solution.newton_iterations
         return command
+
+
+def output_rows(free: np.ndarray, lower: np.ndarray, upper: np.ndarray):
+    """(5.4)-(5.5): x_min <= free + G du <= x_max as bounds on G du, (x_min - free, x_max - free)."""
+    return lower - free, upper - free

@@ -1,7 +1,7 @@
 """Position hold by state feedback alone: the plant's own test controller.
 
 u = clip(-K s + K[0] target) per axis, clipped to the control limits.  It
-flies the demo until the DMC exists and the plant tests in `tests/`.
+flies the plant tests in `tests/` (the DMC's step responses are checked against it).
 """
 
 from __future__ import annotations

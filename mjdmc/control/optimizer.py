@@ -1,31 +1,39 @@
 """Per-axis move optimisation (5.9)/(5.10): tracking + move suppression + input-rate limits.
 
-Cost over the n_u moves Delta u (the 1/2 factors of (5.9)):
+Cost over the n_u moves du (the 1/2 factors of (5.9)):
 
     J(du) = 1/2 |G du - e|^2 + 1/2 du^T R du + B(du)
           = 1/2 du^T H du - (G^T e)^T du + const + B(du),
 
-subject to linear output constraints A du <= b (rows of +-G, (5.4)-(5.5)).
+subject to output constraints  lo <= G du <= hi  ((5.4)-(5.5): with x_max,
+x_min the bounds on the predicted output and f the free response,
+hi = x_max - f, lo = x_min - f; +-inf where inactive).
 
 Input-rate limits, two modes:
 
 * ``"barrier"`` (the thesis, (5.6)): B(du) = -mu sum_q [ln(ub - du_q) +
   ln(du_q - lb)].  The barrier is not a QP term (BRIEF §7), so we minimise
-  J by damped Newton steps: each step solves the QP of the quadratic model
-  of J (barrier Hessian mu (1/(ub-du)^2 + 1/(du-lb)^2) on the diagonal)
-  under the output constraints, through qpsolvers; a fraction-to-boundary
-  rule and Armijo backtracking keep du strictly inside (lb, ub).  A phase-1
-  QP with bounds shrunk by 0.1 % finds a strictly interior, output-feasible
-  start.  Without output constraints the Newton QP is unconstrained and is
-  solved exactly by a 2x2 linear solve (the same step, no solver call).
+  J by damped Newton steps.  Phase 1 finds a start strictly inside the
+  bounds (shrunk by 0.1 %) that satisfies the output rows: the clipped
+  unconstrained optimum or du = 0 when they do, else the LP below.  Each Newton step is the QP of
+  J's quadratic model (barrier Hessian mu (1/(ub-du)^2 + 1/(du-lb)^2) on the
+  diagonal) under the output constraints; when the unconstrained Newton step
+  (a 2x2 solve) already satisfies them it is that QP's solution and no
+  solver is called.  A fraction-to-boundary rule and Armijo backtracking
+  keep du strictly inside (lb, ub).
 * ``"hard"``: plain QP, lb <= du <= ub as hard bounds (one solver call).
 
 The bounds lb, ub are the same for every move q (5.7)-(5.8), computed by the
 caller so that the whole command u_f + u^- + du_1 stays within the limits.
 
 Infeasible output constraints (they conflict with each other or with the
-bounds) are softened by dropping them for this step; the solution reports
-status "softened" and the controller counts it (BRIEF §9).
+rate bounds) are softened deliberately, never dropped: a linear programme
+(HiGHS, `scipy.optimize.linprog`) finds the least uniform relaxation
+s* >= 0 such that lo - s* <= G du <= hi + s* has a solution within the
+bounds (the smallest worst-case violation of the predicted output bounds,
+in the output's unit), then the problem is solved with the relaxed rows.
+The solution reports status "softened" and its relaxation; the controller
+counts it as a QP failure (BRIEF §9).
 """
 
 from __future__ import annotations
@@ -33,16 +41,18 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import qpsolvers
+from scipy.optimize import linprog
 
 from mjdmc.control.dynamic_matrix import AxisDmcModel
+from mjdmc.control.qp_backend import check_solver, make_backend
 from mjdmc.errors import ConfigError, SimulationError
 
 INPUT_CONSTRAINT_MODES = ("barrier", "hard")
 _INTERIOR = 1e-3  # phase-1 bounds are shrunk by this fraction of (ub - lb)
 _FRACTION_TO_BOUNDARY = 0.99
-#: Solver settings tighter than the defaults, so that hard bounds and output rows hold to ~1e-9.
-_ACCURATE = {"proxqp": {"eps_abs": 1e-9, "eps_rel": 0.0}}
+_FEASIBILITY = 1e-7  # tolerance on output rows when accepting an unconstrained Newton step
+
+__all__ = ["INPUT_CONSTRAINT_MODES", "MoveOptimizer", "MoveSolution", "check_solver"]
 
 
 @dataclass(frozen=True)
@@ -50,24 +60,20 @@ class MoveSolution:
     """Result of one axis optimisation.
 
     Attributes:
-        moves: (n_u,) optimal Delta u; only moves[0] is applied.
-        status: "optimal", or "softened" when the output constraints were
-            infeasible and dropped for this step.
+        moves: (n_u,) optimal du; only moves[0] is applied.
+        status: "optimal"; "softened" when the output constraints were
+            infeasible and relaxed by `relaxation` for this step; "inexact"
+            when a Newton QP failed and the last feasible iterate was kept.
         newton_iterations: Newton steps taken (0 in "hard" mode).
         qp_calls: calls to the QP solver.
+        relaxation: s* (0 unless softened).
     """
 
     moves: np.ndarray
     status: str
     newton_iterations: int
     qp_calls: int
-
-
-def check_solver(name: str) -> str:
-    if name not in qpsolvers.available_solvers:
-        raise ConfigError(f"control.solver: expected one of the installed qpsolvers backends "
-                          f"{sorted(qpsolvers.available_solvers)}, got {name!r}")
-    return name
+    relaxation: float = 0.0
 
 
 class MoveOptimizer:
@@ -83,69 +89,115 @@ class MoveOptimizer:
         self.mode = mode
         self.mu = float(barrier_weight)
         self.solver = check_solver(solver)
+        self.backend = make_backend(solver, model.G)
         self.tolerance = tolerance
         self.max_newton = max_newton
         self._qp_calls = 0
 
     # -- public -------------------------------------------------------------------------
     def solve(self, error: np.ndarray, lower: float, upper: float,
-              A: np.ndarray | None = None, b: np.ndarray | None = None) -> MoveSolution:
-        """Optimal moves for tracking error e = sp - free (n_p,), rate bounds [lower, upper]."""
+              rows_low: np.ndarray | None = None, rows_high: np.ndarray | None = None) -> MoveSolution:
+        """Optimal moves for tracking error e = sp - free (n_p,), rate bounds [lower, upper],
+        optional output rows rows_low <= G du <= rows_high (n_p each, +-inf where inactive)."""
         if not lower < upper:
             raise SimulationError(f"move bounds are empty: lower {lower} >= upper {upper}")
         self._qp_calls = 0
         c = -(self.model.G.T @ error)
-        if A is not None and len(b) == 0:
-            A = b = None
+        rows = None
+        if rows_low is not None and (np.isfinite(rows_low).any() or np.isfinite(rows_high).any()):
+            rows = (np.asarray(rows_low, dtype=float), np.asarray(rows_high, dtype=float))
         if self.mode == "hard":
-            return self._solve_hard(c, lower, upper, A, b)
+            return self._solve_hard(c, lower, upper, rows)
         if self.mu == 0.0:
-            return self._solve_no_barrier(c, A, b)
-        return self._solve_barrier(c, lower, upper, A, b)
+            return self._solve_no_barrier(c, rows)
+        return self._solve_barrier(c, lower, upper, rows)
+
+    # -- helpers ------------------------------------------------------------------------
+    def _qp(self, H, g, rows, lb=None, ub=None) -> np.ndarray | None:
+        self._qp_calls += 1
+        n_p = self.model.n_p
+        low, high = rows if rows is not None else (np.full(n_p, -np.inf), np.full(n_p, np.inf))
+        return self.backend.solve(H, g, low, high, lb, ub)
+
+    def _solution(self, moves, status, iterations=0, relaxation=0.0) -> MoveSolution:
+        return MoveSolution(np.asarray(moves, dtype=float), status, iterations, self._qp_calls, relaxation)
+
+    def _least_relaxation(self, rows, lower, upper) -> tuple[float, np.ndarray]:
+        """Smallest s >= 0 with rows relaxed by s feasible for some du in [lower, upper]^n_u, and that du.
+
+        A linear programme, solved by HiGHS (scipy.optimize.linprog): exact and robust on
+        these tiny, badly scaled problems."""
+        n, G = self.model.n_u, self.model.G
+        low, high = rows
+        up, lo = np.isfinite(high), np.isfinite(low)
+        A = np.vstack([np.hstack([G[up], -np.ones((up.sum(), 1))]), np.hstack([-G[lo], -np.ones((lo.sum(), 1))])])
+        b = np.concatenate([high[up], -low[lo]])
+        result = linprog(np.r_[np.zeros(n), 1.0], A_ub=A, b_ub=b, bounds=[(lower, upper)] * n + [(0.0, None)],
+                         method="highs")
+        if result.status != 0:
+            raise SimulationError(f"least relaxation of the output constraints failed: {result.message}")
+        # a little more than the optimum (1e-4 in the output's unit), so that the relaxed set has an interior
+        return float(result.x[-1]) * (1 + 1e-6) + 1e-4, np.clip(result.x[:n], lower, upper)
+
+    @staticmethod
+    def _relaxed(rows, s):
+        return rows[0] - s, rows[1] + s
 
     # -- modes --------------------------------------------------------------------------
-    def _qp(self, P, q, G=None, h=None, lb=None, ub=None) -> np.ndarray | None:
-        self._qp_calls += 1
-        return qpsolvers.solve_qp(P, q, G, h, lb=lb, ub=ub, solver=self.solver, **_ACCURATE.get(self.solver, {}))
+    def _feasible(self, rows, lower, upper, candidates) -> tuple[bool, float, np.ndarray | None]:
+        """Do the rows admit a du in [lower, upper]^n_u?  (feasible, relaxation, start).
 
-    def _solution(self, moves, status, iterations=0) -> MoveSolution:
-        return MoveSolution(np.asarray(moves, dtype=float), status, iterations, self._qp_calls)
+        Cheap candidates are tried first; only if none satisfies the rows does the LP decide.
+        (QP solvers are never handed an infeasible problem: ProxSuite neither detects these
+        reliably nor fails fast on them.)"""
+        G = self.model.G
+        for x in candidates:
+            x = np.clip(x, lower, upper)
+            gx = G @ x
+            if np.all(gx <= rows[1] + _FEASIBILITY) and np.all(gx >= rows[0] - _FEASIBILITY):
+                return True, 0.0, x
+        relax, x = self._least_relaxation(rows, lower, upper)
+        if relax <= 2e-4:  # the LP's optimum is 0 up to the margin it adds
+            return True, 0.0, x
+        return False, relax, x
 
-    def _solve_hard(self, c, lower, upper, A, b) -> MoveSolution:
+    def _solve_hard(self, c, lower, upper, rows) -> MoveSolution:
         n = self.model.n_u
         lb, ub = np.full(n, lower), np.full(n, upper)
-        # the clip removes the solver's residual (<= its tolerance) so the limits hold exactly
-        if A is not None:
-            x = self._qp(self.model.hessian, c, A, b, lb, ub)
-            if x is not None:
-                return self._solution(np.clip(x, lower, upper), "optimal")
-        x = self._qp(self.model.hessian, c, lb=lb, ub=ub)
+        status, relax, fallback = "optimal", 0.0, None
+        if rows is not None:
+            feasible, relax, fallback = self._feasible(rows, lower, upper, [np.zeros(n)])
+            if not feasible:
+                rows, status = self._relaxed(rows, relax), "softened"
+        x = self._qp(self.model.hessian, c, rows, lb, ub)
         if x is None:
-            raise SimulationError("QP solver failed on a box-constrained problem")
-        return self._solution(np.clip(x, lower, upper), "optimal" if A is None else "softened")
+            if fallback is None:
+                raise SimulationError("QP solver failed on a box-constrained move problem")
+            # keep the phase-1 point (feasible, or least violation), and say so
+            x, status = fallback, ("inexact" if status == "optimal" else status)
+        # the clip removes the solver's residual (<= its tolerance) so the limits hold exactly
+        return self._solution(np.clip(x, lower, upper), status, relaxation=relax)
 
-    def _solve_no_barrier(self, c, A, b) -> MoveSolution:
-        if A is None:
-            return self._solution(np.linalg.solve(self.model.hessian, -c), "optimal")
-        x = self._qp(self.model.hessian, c, A, b)
-        if x is not None:
+    def _solve_no_barrier(self, c, rows) -> MoveSolution:
+        x = np.linalg.solve(self.model.hessian, -c)
+        if rows is None:
             return self._solution(x, "optimal")
-        return self._solution(np.linalg.solve(self.model.hessian, -c), "softened")
+        x = self._qp(self.model.hessian, c, rows)
+        if x is None:
+            raise SimulationError("QP solver failed on an unbounded problem with output constraints")
+        return self._solution(x, "optimal")
 
-    def _solve_barrier(self, c, lower, upper, A, b) -> MoveSolution:
-        H, mu, n = self.model.hessian, self.mu, self.model.n_u
+    def _solve_barrier(self, c, lower, upper, rows) -> MoveSolution:
+        H, mu, n, G = self.model.hessian, self.mu, self.model.n_u, self.model.G
         margin = _INTERIOR * (upper - lower)
-        status = "optimal"
-        if A is None:
-            x = np.clip(np.linalg.solve(H, -c), lower + margin, upper - margin)
-        else:
-            x = self._qp(H, c, A, b, np.full(n, lower + margin), np.full(n, upper - margin))
-            if x is None:
-                A = b = None
-                status = "softened"
-                x = np.clip(np.linalg.solve(H, -c), lower + margin, upper - margin)
-            else:
-                x = np.clip(x, lower + margin, upper - margin)
+        inner_low, inner_up = lower + margin, upper - margin
+        status, relax = "optimal", 0.0
+        x = np.clip(np.linalg.solve(H, -c), inner_low, inner_up)
+        if rows is not None:
+            # phase 1: a start inside the bounds that satisfies the rows (relaxed if need be)
+            feasible, relax, x = self._feasible(rows, inner_low, inner_up, [x, np.zeros(n)])
+            if not feasible:
+                rows, status = self._relaxed(rows, relax), "softened"
 
         def cost(z):
             return 0.5 * z @ H @ z + c @ z - mu * np.sum(np.log(upper - z) + np.log(z - lower))
@@ -155,12 +207,16 @@ class MoveOptimizer:
             to_up, to_low = upper - x, x - lower
             grad = H @ x + c + mu * (1.0 / to_up - 1.0 / to_low)
             hess = H + np.diag(mu * (1.0 / to_up**2 + 1.0 / to_low**2))
-            if A is None:
-                step = -np.linalg.solve(hess, grad)
-            else:
-                step = self._qp(hess, grad, A, b - A @ x)
-                if step is None:  # numerically lost the interior: keep the feasible iterate
-                    break
+            step = -np.linalg.solve(hess, grad)
+            if rows is not None:
+                pred = G @ (x + step)
+                if np.any(pred > rows[1] + _FEASIBILITY) or np.any(pred < rows[0] - _FEASIBILITY):
+                    # the unconstrained Newton step leaves the output constraints: solve the QP
+                    gx = G @ x
+                    step = self._qp(hess, grad, (rows[0] - gx, rows[1] - gx))
+                    if step is None:  # the solver failed: keep the feasible iterate, flag it
+                        status = "inexact" if status == "optimal" else status
+                        break
             decrement = -grad @ step
             if decrement <= 2 * self.tolerance * max(1.0, abs(cost(x))):
                 break
@@ -174,4 +230,4 @@ class MoveOptimizer:
             while cost(x + t * step) > f0 - 0.25 * t * decrement and t > 1e-12:
                 t *= 0.5
             x = x + t * step
-        return self._solution(x, status, iterations)
+        return self._solution(x, status, iterations, relax)

@@ -6,6 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from mjdmc.control.avoidance import AgentAvoidance, AvoidanceConfig
 from mjdmc.control.consensus import validate_adjacency
 from mjdmc.control.dmc_agent import DmcAgent, DmcDesign
 from mjdmc.control.dmc_config import DmcConfig
@@ -54,17 +55,27 @@ class DistributedTeam:
 
 
 def build_team(starts: np.ndarray, adjacency, formation: FormationConfig, config: DmcConfig,
-               quad: QuadParams, constraints_factory=None) -> DistributedTeam:
-    """One DMC agent per start pose, wired by `adjacency` (a_ij = 1: i receives from j)."""
+               quad: QuadParams, avoidance: AvoidanceConfig = AvoidanceConfig(),
+               obstacle_centers: np.ndarray | None = None, obstacle_radii: np.ndarray | None = None
+               ) -> DistributedTeam:
+    """One DMC agent per start pose, wired by `adjacency` (a_ij = 1: i receives from j).
+
+    With avoidance, each agent avoids its in-neighbours (Cases 1-3) or the
+    static obstacles, whose positions every agent knows (Case 4)."""
     starts = np.asarray(starts, dtype=float)
     n = len(starts)
     adjacency = validate_adjacency(adjacency, n)
+    avoidance.validate(n)
     offsets = formation.slot_offsets(n)
     z = altitudes(n, formation.altitude, formation.altitude_step)
     relative = relative_offsets(offsets)
     design = DmcDesign.build(config, StateFeedback(design_feedback(quad.mass, quad.gravity)))
     network = Network(adjacency)
-    agents = [DmcAgent(i, design, starts[i], relative[i, network.in_neighbours[i]], z[i],
-                       None if constraints_factory is None else constraints_factory(i))
+    def agent_avoidance(i: int) -> AgentAvoidance | None:
+        if avoidance.case == 0:
+            return None
+        return AgentAvoidance(avoidance, i, config.prediction_horizon, obstacle_centers, obstacle_radii)
+
+    agents = [DmcAgent(i, design, starts[i], relative[i, network.in_neighbours[i]], z[i], agent_avoidance(i))
               for i in range(n)]
     return DistributedTeam(agents, network, offsets, z)

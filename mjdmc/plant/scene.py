@@ -108,7 +108,7 @@ def _validate(config: SceneConfig, quad: QuadParams) -> tuple[np.ndarray, np.nda
         raise ConfigError("agents.start: expected finite numbers")
     if np.any(starts[:, 2] < 0):
         i = int(np.argmin(starts[:, 2]))
-        raise ConfigError(f"agents[{i + 1}].start: z = {starts[i, 2]} is below the ground (expected >= 0)")
+        raise ConfigError(f"agents.{i + 1}.start: z = {starts[i, 2]} is below the ground (expected >= 0)")
     min_gap = 2 * quad.radius
     diff = starts[:, None, :3] - starts[None, :, :3]
     dist = np.linalg.norm(diff, axis=-1)
@@ -116,13 +116,13 @@ def _validate(config: SceneConfig, quad: QuadParams) -> tuple[np.ndarray, np.nda
     if np.any(dist < min_gap):
         i, j = np.unravel_index(np.argmin(dist), dist.shape)
         raise ConfigError(
-            f"agents[{i + 1}].start and agents[{j + 1}].start are {dist[i, j]:.3f} m apart "
+            f"agents.{i + 1}.start and agents.{j + 1}.start are {dist[i, j]:.3f} m apart "
             f"(expected at least {min_gap:.3f} m, twice the quad's radius)")
     centers = np.array([o.center for o in config.obstacles], dtype=float).reshape(-1, 3)
     radii = np.array([o.radius for o in config.obstacles], dtype=float)
     for k, r in enumerate(radii):
         if not np.isfinite(r) or r <= 0:
-            raise ConfigError(f"obstacles[{k + 1}].radius: expected a positive number, got {r}")
+            raise ConfigError(f"obstacles.{k + 1}.radius: expected a positive number, got {r}")
     if not np.all(np.isfinite(centers)):
         raise ConfigError("obstacles.center: expected finite numbers")
     if len(radii):
@@ -130,7 +130,7 @@ def _validate(config: SceneConfig, quad: QuadParams) -> tuple[np.ndarray, np.nda
         if np.any(gap < 0):
             i, k = np.unravel_index(np.argmin(gap), gap.shape)
             raise ConfigError(
-                f"agents[{i + 1}].start {starts[i, :3].tolist()} is inside obstacles[{k + 1}] "
+                f"agents.{i + 1}.start {starts[i, :3].tolist()} is inside obstacles.{k + 1} "
                 f"(centre {centers[k].tolist()}, radius {radii[k]})")
     if not (config.timestep > 0):
         raise ConfigError(f"physics.timestep: expected a positive number, got {config.timestep}")

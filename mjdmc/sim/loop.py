@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -30,8 +31,9 @@ class Trajectory:
         return {k: np.asarray(v) for k, v in self.__dict__.items()}
 
 
-def fly(sim: Simulation, controller: TeamController, duration: float) -> Trajectory:
-    """Run the closed loop for `duration` seconds of simulated time."""
+def fly(sim: Simulation, controller: TeamController, duration: float,
+        on_step: Callable[[], None] | None = None) -> Trajectory:
+    """Run the closed loop for `duration` seconds of simulated time; `on_step()` after each control step."""
     if not duration > 0:
         raise ConfigError(f"duration: expected a positive number of seconds, got {duration}")
     steps = int(round(duration / sim.control_period))
@@ -47,4 +49,6 @@ def fly(sim: Simulation, controller: TeamController, duration: float) -> Traject
         log.inputs.append(u)
         log.rotor_forces.append(mix.forces)
         sim.advance()
+        if on_step is not None:
+            on_step()
     return log

@@ -1,0 +1,83 @@
+"""Run a scenario in MuJoCo and write its outputs (the Python API behind `mjdmc run`).
+
+    from mjdmc.run import load_scenario, simulate
+    result = simulate(load_scenario("scenarios/thesis/case2.toml"))
+    result.metrics["min_pair_distance_m"]
+
+Outputs of `write_outputs(folder, result)` (written atomically):
+- `metrics.json`: the run's metrics (`mjdmc.sim.metrics.summarise`);
+- `timeseries.npz`: one row per control step (T steps, N agents):
+  `time` (T,) [s]; `position`, `velocity` (T, N, 3) [m, m/s] and `euler`
+  (T, N, 3) [rad] from MuJoCo; `inputs` (T, N, 4) axis commands sent to the
+  mixer (u_x, u_y [rad/s^2], u_z [N], u_psi [rad/s^2]); `rotor_forces`
+  (T, N, 4) [N];
+- `scenario.json`: the resolved scenario (after overrides).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from mjdmc.control.team import DistributedTeam, build_team
+from mjdmc.output import atomic_output_dir, write_json
+from mjdmc.plant.scene import SceneConfig, build_scene
+from mjdmc.scenario import Scenario, load_scenario
+from mjdmc.sim.loop import fly
+from mjdmc.sim.metrics import summarise
+from mjdmc.sim.stepping import Simulation
+
+__all__ = ["RunResult", "load_scenario", "simulate", "write_outputs"]
+
+
+@dataclass
+class RunResult:
+    """What a run produced."""
+
+    scenario: Scenario
+    metrics: dict
+    trajectory: dict
+    team: DistributedTeam
+    simulation: Simulation
+
+
+def simulate(scenario: Scenario, on_step: Callable[[], None] | None = None) -> RunResult:
+    """Fly `scenario` in MuJoCo; deterministic for a given scenario."""
+    scene = build_scene(SceneConfig(starts=scenario.starts, obstacles=scenario.obstacles,
+                                    timestep=scenario.timestep, safety_radius=scenario.avoidance.safety_radius))
+    team = build_team(scene.starts, np.array(scenario.adjacency), scenario.formation, scenario.control,
+                      scene.quad, scenario.avoidance, scene.obstacle_centers, scene.obstacle_radii)
+    sim = Simulation(scene, control_period=scenario.control.sample_time,
+                     safety_distance=2 * scenario.avoidance.safety_radius)
+    wall = time.perf_counter()
+    trajectory = fly(sim, team, scenario.duration, on_step).arrays()
+    wall = time.perf_counter() - wall
+    metrics = summarise(scenario.name, trajectory, sim, team, wall)
+    metrics["seed"] = scenario.seed
+    return RunResult(scenario, metrics, trajectory, team, sim)
+
+
+def _jsonable(obj):
+    if dataclasses.is_dataclass(obj):
+        return {k: _jsonable(v) for k, v in dataclasses.asdict(obj).items()}
+    if isinstance(obj, dict):
+        return {str(k): _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, Path):
+        return str(obj)
+    return obj
+
+
+def write_outputs(folder: Path, result: RunResult) -> None:
+    """metrics.json, timeseries.npz and scenario.json in `folder`, all or nothing."""
+    with atomic_output_dir(folder) as tmp:
+        write_json(tmp / "metrics.json", result.metrics)
+        np.savez_compressed(tmp / "timeseries.npz", **result.trajectory)
+        (tmp / "scenario.json").write_text(json.dumps(_jsonable(result.scenario), indent=2) + "\n")
