@@ -8,9 +8,10 @@ with C = G (the n_p x n_u dynamic matrix, constant) and +-inf in l, u where
 a row is inactive.
 
 * `ProxqpBackend` (solver "proxqp", the default): one persistent
-  `proxsuite.proxqp.dense.QP` per agent and axis, built once with C = G and
-  box constraints, then updated in place (H, g, l, u, box) and warm-started
-  from its previous solution.  Its infeasibility thresholds are tightened
+  `proxsuite.proxqp.dense.QP` per agent and axis, built with C = G and box
+  constraints, then updated in place (H, g, l, u, box) and warm-started
+  from its previous solution; rebuilt cold after a failed solve (a failure
+  leaves a warm start that makes the next, feasible, problem fail too).  Its infeasibility thresholds are tightened
   (`eps_primal_inf`, `eps_dual_inf` = 1e-12): with the defaults ProxSuite
   reports these well-posed but badly scaled problems (rows of G from 6e-4
   to 0.7) as primal infeasible after 3 iterations; the functional
@@ -58,31 +59,42 @@ class ProxqpBackend:
 
         self._proxqp = proxqp
         self.C = np.ascontiguousarray(C, dtype=float)
-        n, m = C.shape[1], C.shape[0]
-        self._qp = proxqp.dense.QP(n, 0, m, box_constraints=True)
-        settings = self._qp.settings
-        settings.eps_abs = eps_abs
+        self._n, self._m = C.shape[1], C.shape[0]
+        self.eps_abs = eps_abs
+        self._qp = None
+        self.failures = 0
+
+    def _new_qp(self):
+        proxqp = self._proxqp
+        qp = proxqp.dense.QP(self._n, 0, self._m, box_constraints=True)
+        settings = qp.settings
+        settings.eps_abs = self.eps_abs
         settings.eps_rel = 0.0
         settings.eps_primal_inf = 1e-12
         settings.eps_dual_inf = 1e-12
-        settings.max_iter = 2000  # a failure (reported, counted) rather than a stall
+        # caps on outer and inner iterations: a failure (reported, counted) in ~0.1 s rather than
+        # a stall (with the defaults one such problem took 460 s)
+        settings.max_iter = 200
+        settings.max_iter_in = 200
         # must be chosen before init() (ProxSuite 0.7-0.8 crashes if changed between init and solve)
         settings.initial_guess = proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
-        self._initialised = False
-        self._n = n
+        return qp
 
     def solve(self, H, g, l, u, lb=None, ub=None) -> np.ndarray | None:
         l = np.where(np.isfinite(l), l, -BIG)
         u = np.where(np.isfinite(u), u, BIG)
         lb = np.full(self._n, -BIG) if lb is None else np.where(np.isfinite(lb), lb, -BIG)
         ub = np.full(self._n, BIG) if ub is None else np.where(np.isfinite(ub), ub, BIG)
-        if not self._initialised:
+        if self._qp is None:
+            self._qp = self._new_qp()
             self._qp.init(H, g, None, None, self.C, l, u, lb, ub)
-            self._initialised = True
         else:
             self._qp.update(H=H, g=g, l=l, u=u, l_box=lb, u_box=ub, update_preconditioner=False)
         self._qp.solve()
         if self._qp.results.info.status != self._proxqp.QPSolverOutput.PROXQP_SOLVED:
+            # a failed solve poisons the warm start: the next call starts from a fresh problem
+            self._qp = None
+            self.failures += 1
             return None
         return self._qp.results.x.copy()
 
