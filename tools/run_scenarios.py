@@ -16,6 +16,8 @@ import platform
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
+from mjdmc.sim.metrics import pair_minima_lines
+
 ROOT = Path(__file__).resolve().parents[1]
 
 # Thesis: Table 6.2 consensus time [s], per-axis computation time [ms] x/y/z/psi, and quotes.
@@ -83,9 +85,7 @@ def report(results: dict[str, dict]) -> str:
             f"{_f(m['min_pair_time_s'], 1)}) | {m['safety_violation_s']:.2f} | {_f(m['min_obstacle_clearance_m'], 3)} | "
             f"{m['quad_contacts']} / {m['obstacle_contacts']} | {m['max_abs_roll_rad']:.3f} / "
             f"{m['max_abs_pitch_rad']:.3f} | {m['qp_failures']} / {m['qp_inexact']} | {ours} ({theirs}) | {note} |")
-    lines += ["", "Closest approach of every pair [m]:", ""]
-    for name, m in results.items():
-        lines.append(f"- {name}: " + ", ".join(f"{k} {v:.3f}" for k, v in m["pair_min_distance_m"].items()))
+    lines += ["", "Closest approach of every pair [m]:", ""] + pair_minima_lines(results)
     return "\n".join(lines) + "\n"
 
 

@@ -17,6 +17,7 @@ from concurrent.futures import ProcessPoolExecutor
 from dataclasses import replace
 from pathlib import Path
 
+from mjdmc.sim.metrics import pair_minima_lines
 from mjdmc.studies import STUDIES, run_study, variant
 
 THESIS = {  # Table 6.2 (consensus time [s]) and Chapter 6 quotes
@@ -82,10 +83,7 @@ def main() -> None:
             f"{m['max_abs_roll_rad']:.3f} / {m['max_abs_pitch_rad']:.3f} | {m['final_yaw_rad'][0]:.3f} | "
             f"{'/'.join(format(st[a]['mean'], '.3f') for a in ('x', 'y', 'z', 'psi'))} | "
             f"{max(st[a]['p99'] for a in st):.3f} | {THESIS[name]} |")
-    lines += ["", "Closest approach of every pair [m] (physics rate):", ""]
-    for name, m in results.items():
-        pairs = ", ".join(f"{k} {v:.3f}" for k, v in m["pair_min_distance_m"].items())
-        lines.append(f"- {name}: {pairs}")
+    lines += ["", "Closest approach of every pair [m] (physics rate):", ""] + pair_minima_lines(results)
     args.out.write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
 

@@ -40,6 +40,7 @@ from mjdmc.control.optimizer import MoveOptimizer
 from mjdmc.control.prediction import FreeResponse
 from mjdmc.control.state_feedback import StateFeedback, axis_states
 from mjdmc.control.step_response import step_response
+from mjdmc.errors import SimulationError
 from mjdmc.plant.state import AgentStates
 
 
@@ -108,7 +109,7 @@ class DmcAgent:
             desired[[0, 1, 3]] = self.start[[0, 1, 3]]
             return desired
         if len(inbox) != len(self.relative):
-            raise ValueError(f"agent {self.index + 1}: expected {len(self.relative)} messages, got {len(inbox)}")
+            raise SimulationError(f"agent {self.index + 1}: expected {len(self.relative)} messages, got {len(inbox)}")
         cfg = self.design.config
         if cfg.consensus == "information_state":
             theirs = np.array([m.information for m in inbox])

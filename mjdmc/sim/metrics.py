@@ -83,3 +83,9 @@ def summarise(name: str, traj: dict, sim, team, wall_time: float,
         "wall_time_s": wall_time,
         "realtime_factor": duration / wall_time if wall_time > 0 else None,
     }
+
+
+def pair_minima_lines(results: dict[str, dict]) -> list[str]:
+    """Markdown bullets: each run's closest approach of every pair (from `pair_min_distance_m`)."""
+    return [f"- {name}: " + ", ".join(f"{k} {v:.3f}" for k, v in m["pair_min_distance_m"].items())
+            for name, m in results.items()]
