@@ -14,7 +14,7 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 demo: $(STAMP)
-	$(BIN)/mjdmc run scenarios/thesis/case2.toml --out out/case2
+	$(BIN)/mjdmc run scenarios/thesis/case2.toml --out out/case2 --rerun out/case2.rrd
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q

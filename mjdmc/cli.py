@@ -22,6 +22,7 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--seed", type=int, help="override the seed")
     run.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY.PATH=VALUE",
                      help="override a scenario key (repeatable); list items by 1-based number")
+    run.add_argument("--rerun", type=Path, metavar="PATH.rrd", help="stream the run to a Rerun recording")
     run.add_argument("--quiet", action="store_true", help="no progress bar or summary")
     return parser
 
@@ -53,12 +54,24 @@ def _run(args) -> int:
     steps = int(round(scenario.duration / scenario.control.sample_time))
     from tqdm import tqdm
 
-    with tqdm(total=steps, desc=scenario.name, unit="step", disable=args.quiet or None, leave=False) as bar:
-        result = simulate(scenario, on_step=bar.update)
+    rerun_tmp = None
+    if args.rerun is not None:
+        args.rerun.parent.mkdir(parents=True, exist_ok=True)
+        rerun_tmp = args.rerun.with_name(f".{args.rerun.name}.partial")
+    try:
+        with tqdm(total=steps, desc=scenario.name, unit="step", disable=args.quiet or None, leave=False) as bar:
+            result = simulate(scenario, on_step=bar.update, rerun_path=rerun_tmp)
+    except BaseException:
+        if rerun_tmp is not None:
+            rerun_tmp.unlink(missing_ok=True)
+        raise
     write_outputs(out, result)
+    if rerun_tmp is not None:
+        rerun_tmp.replace(args.rerun)  # the recording appears only when complete
     if not args.quiet:
         print(summary_table(result.metrics))
-        print(f"wrote {out}/metrics.json, {out}/timeseries.npz, {out}/scenario.json")
+        print(f"wrote {out}/metrics.json, {out}/timeseries.npz, {out}/scenario.json"
+              + (f" and {args.rerun} (open with: rerun {args.rerun})" if args.rerun else ""))
     return 0
 
 

@@ -47,17 +47,35 @@ class RunResult:
     simulation: Simulation
 
 
-def simulate(scenario: Scenario, on_step: Callable[[], None] | None = None) -> RunResult:
-    """Fly `scenario` in MuJoCo; deterministic for a given scenario."""
+def simulate(scenario: Scenario, on_step: Callable[[], None] | None = None,
+             rerun_path: Path | None = None) -> RunResult:
+    """Fly `scenario` in MuJoCo; deterministic for a given scenario.
+
+    `on_step()` after each control step (progress); with `rerun_path`, the run
+    is streamed to that .rrd file while it is simulated."""
     scene = build_scene(SceneConfig(starts=scenario.starts, obstacles=scenario.obstacles,
                                     timestep=scenario.timestep, safety_radius=scenario.avoidance.safety_radius))
     team = build_team(scene.starts, np.array(scenario.adjacency), scenario.formation, scenario.control,
                       scene.quad, scenario.avoidance, scene.obstacle_centers, scene.obstacle_radii)
     sim = Simulation(scene, control_period=scenario.control.sample_time,
                      safety_distance=2 * scenario.avoidance.safety_radius)
+    recorder = None
+    if rerun_path is not None:
+        from mjdmc.recording import RerunRecorder
+
+        recorder = RerunRecorder(rerun_path, scene, team, scenario.avoidance.safety_radius)
+
+    def each_step(t, states, inputs):
+        if recorder is not None:
+            recorder.log_step(t, states, inputs)
+        if on_step is not None:
+            on_step()
+
     wall = time.perf_counter()
-    trajectory = fly(sim, team, scenario.duration, on_step).arrays()
+    trajectory = fly(sim, team, scenario.duration, each_step).arrays()
     wall = time.perf_counter() - wall
+    if recorder is not None:
+        recorder.close()
     metrics = summarise(scenario.name, trajectory, sim, team, wall)
     metrics["seed"] = scenario.seed
     return RunResult(scenario, metrics, trajectory, team, sim)

@@ -9,6 +9,7 @@ import numpy as np
 
 from mjdmc.control.base import TeamController
 from mjdmc.errors import ConfigError
+from mjdmc.plant.state import AgentStates
 from mjdmc.sim.stepping import Simulation
 
 
@@ -32,8 +33,10 @@ class Trajectory:
 
 
 def fly(sim: Simulation, controller: TeamController, duration: float,
-        on_step: Callable[[], None] | None = None) -> Trajectory:
-    """Run the closed loop for `duration` seconds of simulated time; `on_step()` after each control step."""
+        on_step: Callable[[float, AgentStates, np.ndarray], None] | None = None) -> Trajectory:
+    """Run the closed loop for `duration` seconds of simulated time.
+
+    `on_step(time, states, inputs)` is called with each control step's sample (read only)."""
     if not duration > 0:
         raise ConfigError(f"duration: expected a positive number of seconds, got {duration}")
     steps = int(round(duration / sim.control_period))
@@ -48,7 +51,7 @@ def fly(sim: Simulation, controller: TeamController, duration: float,
         log.euler.append(states.euler)
         log.inputs.append(u)
         log.rotor_forces.append(mix.forces)
-        sim.advance()
         if on_step is not None:
-            on_step()
+            on_step(log.time[-1], states, u)
+        sim.advance()
     return log
