@@ -8,7 +8,6 @@ from pathlib import Path
 import pytest
 
 from mjdmc.cli import main
-from mjdmc.errors import ConfigError
 from mjdmc.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
