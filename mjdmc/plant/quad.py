@@ -20,7 +20,6 @@ from mjdmc.errors import ConfigError
 DEFAULT_QUAD_XML = Path(__file__).resolve().parents[2] / "models" / "quad.xml"
 
 ROTOR_NAMES = ("rotor1", "rotor2", "rotor3", "rotor4")
-COLLISION_GROUP = 3
 
 
 @dataclass(frozen=True)
@@ -39,7 +38,6 @@ class QuadParams:
         rest_height: height of the centre of mass above the ground when the
             quad stands on its landing gear [m].
         radius: horizontal bounding radius of the collision geoms [m].
-        half_height: half of the collision geoms' vertical extent [m].
     """
 
     mass: float
@@ -51,7 +49,6 @@ class QuadParams:
     max_rotor_force: float
     rest_height: float
     radius: float
-    half_height: float
 
     @property
     def hover_thrust(self) -> float:
@@ -95,7 +92,6 @@ def params_from_model(model: mujoco.MjModel, body_id: int = 1) -> QuadParams:
         max_rotor_force=float(model.actuator_ctrlrange[:4, 1].min()),
         rest_height=float(com[2] - corners[:, 2].min()),
         radius=float(np.max(np.linalg.norm(corners[:, :2], axis=1))),
-        half_height=float((corners[:, 2].max() - corners[:, 2].min()) / 2),
     )
 
 

@@ -92,11 +92,6 @@ class Scene:
     def n_agents(self) -> int:
         return len(self.body_ids)
 
-    def reset(self) -> None:
-        """Put every quad back at its start pose, at rest."""
-        mujoco.mj_resetData(self.model, self.data)
-        mujoco.mj_forward(self.model, self.data)
-
 
 def _validate(config: SceneConfig, quad: QuadParams) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     starts = np.asarray(config.starts, dtype=float)
@@ -141,13 +136,9 @@ def _yaw_quat(psi: float) -> list[float]:
     return [float(np.cos(psi / 2)), 0.0, 0.0, float(np.sin(psi / 2))]
 
 
-def build_mjcf(config: SceneConfig, quad: QuadParams) -> mjcf.RootElement:
-    """The scene as a PyMJCF tree (uncompiled).  Validates `config` first."""
-    return _build_mjcf(config, quad, *_validate(config, quad))
-
-
 def _build_mjcf(config: SceneConfig, quad: QuadParams, starts: np.ndarray, centers: np.ndarray,
                 radii: np.ndarray) -> mjcf.RootElement:
+    """The validated scene as a PyMJCF tree (uncompiled)."""
     root = mjcf.RootElement(model="mjdmc_scene")
     root.option.timestep = config.timestep
     root.option.gravity = [0, 0, -quad.gravity]
