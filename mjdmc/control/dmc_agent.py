@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
+
 import numpy as np
 
 from mjdmc.control.avoidance import AgentAvoidance
@@ -65,7 +66,7 @@ class DmcDesign:
 
 @dataclass
 class AgentLog:
-    """Per-step records of one agent: solve time per axis [s], statuses, moves."""
+    """Per-step records of one agent: solve time per axis [s] and solver counts."""
 
     solve_time: list[list[float]] = field(default_factory=lambda: [[] for _ in AXES])
     softened: int = 0
