@@ -23,6 +23,10 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY.PATH=VALUE",
                      help="override a scenario key (repeatable); list items by 1-based number")
     run.add_argument("--rerun", type=Path, metavar="PATH.rrd", help="stream the run to a Rerun recording")
+    run.add_argument("--spawn", action="store_true", help="stream the run to a Rerun viewer started for it")
+    run.add_argument("--connect", metavar="URL",
+                     help="stream the run to a running Rerun viewer (e.g. rerun+http://127.0.0.1:9876/proxy)")
+    run.add_argument("--plots", action="store_true", help="write the thesis' figure set (PNG) in the output folder")
     run.add_argument("--quiet", action="store_true", help="no progress bar or summary")
     return parser
 
@@ -42,7 +46,7 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _run(args) -> int:
-    from mjdmc.run import load_scenario, simulate, write_outputs
+    from mjdmc.run import RerunTarget, load_scenario, simulate, write_outputs
 
     overrides = list(args.overrides)
     if args.duration is not None:
@@ -58,19 +62,23 @@ def _run(args) -> int:
     if args.rerun is not None:
         args.rerun.parent.mkdir(parents=True, exist_ok=True)
         rerun_tmp = args.rerun.with_name(f".{args.rerun.name}.partial")
+    target = None
+    if rerun_tmp is not None or args.spawn or args.connect is not None:
+        target = RerunTarget(path=rerun_tmp, spawn=args.spawn, connect=args.connect)
     try:
         with tqdm(total=steps, desc=scenario.name, unit="step", disable=args.quiet or None, leave=False) as bar:
-            result = simulate(scenario, on_step=bar.update, rerun_path=rerun_tmp)
+            result = simulate(scenario, on_step=bar.update, rerun=target)
+        write_outputs(out, result, plots=args.plots)
     except BaseException:
         if rerun_tmp is not None:
             rerun_tmp.unlink(missing_ok=True)
         raise
-    write_outputs(out, result)
     if rerun_tmp is not None:
         rerun_tmp.replace(args.rerun)  # the recording appears only when complete
     if not args.quiet:
         print(summary_table(result.metrics))
         print(f"wrote {out}/metrics.json, {out}/timeseries.npz, {out}/scenario.json"
+              + (", figures *.png" if args.plots else "")
               + (f" and {args.rerun} (open with: rerun {args.rerun})" if args.rerun else ""))
     return 0
 

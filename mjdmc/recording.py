@@ -2,29 +2,49 @@
 
 Entity paths (timeline `sim_time`, one row per control step):
 
-- static: `world/ground`, `world/obstacles` (spheres), `world/quad_i/body`
-  (arms and rotor discs in the body frame), `world/quad_i/safety` (r_s sphere);
-- per step: `world/quad_i` (pose from MuJoCo), `world/trails/quad_i`,
-  `world/predictions/quad_i` (the DMC's predicted positions over the horizon),
-  `plots/distance/Qij` (pair distances, with `plots/distance/safety` = 2 r_s),
-  `plots/input/Qi/{x,y,z,psi}` (axis commands sent to the mixer),
-  `plots/angles/Qi/{roll,pitch,yaw}`.
+- static: `world/ground`; `world/obstacles` (spheres); `world/formation`
+  (the slots: offsets o_i - o_bar around the start centroid, at each agent's
+  z_d; the formation is leaderless, so this is where it would form if the
+  team's centre stayed at the start centroid, as it does for a balanced
+  graph); per quad `world/quad_i/body` (arms), `world/quad_i/rotors` (rotor
+  discs), `world/quad_i/safety` (the r_s sphere), all in the body frame;
+- per step: `world/quad_i` (pose from MuJoCo), `world/trails/quad_i`
+  (position; a visible time range on `world/trails` draws the trail),
+  `world/predictions/quad_i` (the DMC's predicted x, y, z over the horizon);
+- time series: `plots/distance/Qij` (every pair) with `plots/distance/safety`
+  (2 r_s); `plots/clearance/QiOj` (centre to obstacle surface) with
+  `plots/clearance/safety` (r_s); `plots/input/<axis>/Qi` (axis command sent
+  to the mixer) with `plots/input/<axis>/max` and `/min` (the Table 6.1
+  limits); `plots/angles/Qi/{roll,pitch,yaw}` [rad];
+  `plots/solve_time/Qi/<axis>` [ms]; `events/constraints/Qi` (a text entry
+  each time an output constraint switches on or off, naming the axis).
 
-Logging only reads the simulation; it never changes it (test).
+Time series are buffered and sent with `send_columns` every `flush_every`
+control steps (1 s of simulated time by default): the recording is streamed
+while the run is simulated, at a fraction of the cost of one `log` call per
+value.  Logging only reads the simulation; it never changes it (test).
 """
 
 from __future__ import annotations
 
+import os
+import shutil
+import socket
+import sys
 from pathlib import Path
+from urllib.parse import urlparse
 
 import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
 from mjdmc.control.linear_model import AXES
+from mjdmc.errors import ConfigError, MjdmcError
 from mjdmc.plant.state import AgentStates
 
 PREDICTION_STRIDE = 10  # log every 10th predicted point (0.5 s apart)
+DEFAULT_FLUSH_EVERY = 20  # control steps per batch (1 s at delta = 0.05 s)
+SPAWN_URL = "rerun+http://127.0.0.1:9876/proxy"
 
 
 def euler_to_quat_xyzw(euler: np.ndarray) -> np.ndarray:
@@ -38,35 +58,102 @@ def euler_to_quat_xyzw(euler: np.ndarray) -> np.ndarray:
 
 
 def blueprint() -> rrb.Blueprint:
+    """3-D view beside the distance, control and angle panels (solve time and events in tabs)."""
     return rrb.Blueprint(rrb.Horizontal(
         rrb.Spatial3DView(origin="world", name="3-D"),
-        rrb.Vertical(rrb.TimeSeriesView(origin="plots/distance", name="pair distances [m]"),
-                     rrb.TimeSeriesView(origin="plots/input", name="axis commands"),
-                     rrb.TimeSeriesView(origin="plots/angles", name="roll, pitch, yaw [rad]")),
-        column_shares=[3, 2]))
+        rrb.Vertical(
+            rrb.Tabs(rrb.TimeSeriesView(origin="plots/distance", name="pair distances [m]"),
+                     rrb.TimeSeriesView(origin="plots/clearance", name="obstacle clearances [m]")),
+            rrb.Tabs(*[rrb.TimeSeriesView(origin=f"plots/input/{a}", name=f"command {a}") for a in AXES]),
+            rrb.Tabs(rrb.TimeSeriesView(origin="plots/angles", name="roll, pitch, yaw [rad]"),
+                     rrb.TimeSeriesView(origin="plots/solve_time", name="solve time [ms]"),
+                     rrb.TextLogView(origin="events", name="constraint events"))),
+        column_shares=[3, 2]), collapse_panels=False)
+
+
+FLUSH_TIMEOUT = 30.0  # [s] to deliver what is buffered to a viewer at the end
+
+
+def _grpc_url(url: str) -> str:
+    """Check `url` names a Rerun gRPC endpoint that accepts connections (else a one-line error)."""
+    parsed = urlparse(url)
+    if parsed.scheme not in ("rerun", "rerun+http", "rerun+https") or not parsed.hostname:
+        raise ConfigError(f"--connect: expected a Rerun URL like {SPAWN_URL}, got {url!r}")
+    port = parsed.port or 9876
+    try:
+        socket.create_connection((parsed.hostname, port), timeout=2.0).close()
+    except OSError as err:
+        raise ConfigError(f"--connect: no Rerun viewer accepts connections at {parsed.hostname}:{port} "
+                          f"({err.strerror or err})") from None
+    return url
+
+
+def _spawn_viewer(rec: rr.RecordingStream) -> None:
+    """Start a Rerun viewer; the one installed with rerun-sdk beside this Python is found
+    even when its folder is not on PATH."""
+    if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        raise ConfigError("--spawn: no display (DISPLAY and WAYLAND_DISPLAY are unset); "
+                          "record with --rerun PATH.rrd or stream with --connect URL instead")
+    bin_dir = Path(sys.executable).parent
+    if shutil.which("rerun") is None and (bin_dir / "rerun").exists():
+        os.environ["PATH"] = f"{bin_dir}{os.pathsep}{os.environ.get('PATH', '')}"
+    try:
+        rec.spawn(connect=False)
+    except RuntimeError as err:
+        raise MjdmcError(f"--spawn: could not start the Rerun viewer ({str(err).splitlines()[0]})") from None
+    try:
+        _grpc_url(SPAWN_URL)
+    except ConfigError:
+        raise MjdmcError(f"--spawn: the Rerun viewer started but does not listen at {SPAWN_URL}") from None
 
 
 class RerunRecorder:
-    """Streams a run to an .rrd file as it is simulated."""
+    """Streams a run to Rerun as it is simulated: to an .rrd file (`path`), a viewer
+    it spawns (`spawn`), and/or a running viewer at `connect` (a gRPC URL)."""
 
-    def __init__(self, path: Path, scene, team, safety_radius: float):
+    def __init__(self, scene, team, safety_radius: float, limits: np.ndarray, path: Path | None = None,
+                 spawn: bool = False, connect: str | None = None, flush_every: int = DEFAULT_FLUSH_EVERY):
+        if path is None and not spawn and connect is None:
+            raise ConfigError("rerun: expected a file path, spawn or a connect URL")
+        if flush_every < 1:
+            raise ConfigError(f"rerun.flush_every: expected a positive integer, got {flush_every}")
+        sinks = []
+        if path is not None:
+            sinks.append(rr.FileSink(str(path)))
+        if connect is not None:
+            sinks.append(rr.GrpcSink(_grpc_url(connect)))
         self.rec = rr.RecordingStream("mjdmc")
-        self.rec.save(str(path))
+        if spawn:
+            _spawn_viewer(self.rec)
+            sinks.append(rr.GrpcSink(SPAWN_URL))
+        self.rec.set_sinks(*sinks)
         self.rec.send_blueprint(blueprint())
         self.team = team
         self.n = scene.n_agents
+        self.limits = np.asarray(limits, dtype=float)
+        self.flush_every = flush_every
         self.safety_distance = 2 * safety_radius
+        self.safety_radius = safety_radius
         self._i, self._j = np.triu_indices(self.n, k=1)
-        self._log_static(scene, safety_radius)
+        self._centers, self._radii = scene.obstacle_centers, scene.obstacle_radii
+        self._active = np.zeros((self.n, 3), dtype=bool)
+        self._buffer: dict[str, list] = {k: [] for k in ("time", "position", "quat", "inputs", "euler", "solve",
+                                                       "distance", "clearance")}
+        self._log_static(scene, team, safety_radius)
 
-    def _log_static(self, scene, safety_radius: float) -> None:
+    def _log_static(self, scene, team, safety_radius: float) -> None:
         log = self.rec.log
         log("world/ground", rr.Boxes3D(centers=[[0, 0, -scene.quad.rest_height - 0.01]], half_sizes=[[60, 60, 0.01]],
                                        colors=[[90, 100, 110]], fill_mode="solid"), static=True)
         if len(scene.obstacle_radii):
             r = scene.obstacle_radii[:, None].repeat(3, axis=1)
             log("world/obstacles", rr.Ellipsoids3D(centers=scene.obstacle_centers, half_sizes=r,
-                                                   colors=[[60, 180, 80]], fill_mode="solid"), static=True)
+                                                   colors=[[60, 180, 80]], fill_mode="solid",
+                                                   labels=[f"O{k + 1}" for k in range(len(r))]), static=True)
+        slots = team.offsets - team.offsets.mean(axis=0) + scene.starts[:, :2].mean(axis=0)
+        log("world/formation", rr.Points3D(np.column_stack([slots, team.altitudes]), radii=0.15,
+                                           colors=[[255, 255, 255]], labels=[f"slot {i + 1}" for i in range(self.n)]),
+            static=True)
         rotors = scene.quad.rotor_positions
         arms = [[rotors[0], rotors[2]], [rotors[1], rotors[3]]]
         for i in range(self.n):
@@ -76,30 +163,78 @@ class RerunRecorder:
                                                   colors=[[220, 60, 60]]), static=True)
             log(f"{base}/safety", rr.Ellipsoids3D(centers=[[0, 0, 0]], half_sizes=[[safety_radius] * 3],
                                                   colors=[[255, 140, 0, 40]]), static=True)
+        for k, axis in enumerate(AXES):
+            for side in ("max", "min"):
+                log(f"plots/input/{axis}/{side}", rr.SeriesLines(colors=[[200, 0, 0]], names=[f"limit {side}"]),
+                    static=True)
+        log("plots/distance/safety", rr.SeriesLines(colors=[[200, 0, 0]], names=["2 r_s"]), static=True)
+        log("plots/clearance/safety", rr.SeriesLines(colors=[[0, 160, 0]], names=["r_s"]), static=True)
 
     def log_step(self, time: float, states: AgentStates, inputs: np.ndarray) -> None:
+        """Buffer one control step's sample (predictions and constraint events go out at once)."""
         rec = self.rec
         rec.set_time("sim_time", duration=time)
-        quats = euler_to_quat_xyzw(states.euler)
         pos = states.position
-        for i in range(self.n):
-            q = f"Q{i + 1}"
-            rec.log(f"world/quad_{i + 1}", rr.Transform3D(translation=pos[i], quaternion=rr.Quaternion(xyzw=quats[i])))
-            # one point per step; a visible time range on `world/trails` in the viewer draws the trail
-            rec.log(f"world/trails/quad_{i + 1}", rr.Points3D([pos[i]], radii=0.03))
-            agent = self.team.agents[i]
+        for i, agent in enumerate(self.team.agents):
             predicted = np.column_stack([p.values[1::PREDICTION_STRIDE] for p in agent.predictions[:3]])
             rec.log(f"world/predictions/quad_{i + 1}", rr.LineStrips3D([predicted], radii=0.01,
                                                                        colors=[[200, 200, 0]]))
+        active = self.team.constraint_activity()
+        for i, k in zip(*np.nonzero(active != self._active)):
+            state = "on" if active[i, k] else "off"
+            rec.log(f"events/constraints/Q{i + 1}", rr.TextLog(f"Q{i + 1} {AXES[k]} output constraint {state}",
+                                                               level="INFO" if active[i, k] else "DEBUG"))
+        self._active = active
+        b = self._buffer
+        b["time"].append(time)
+        b["position"].append(pos.copy())
+        b["quat"].append(euler_to_quat_xyzw(states.euler))
+        b["inputs"].append(np.array(inputs, dtype=float))
+        b["euler"].append(states.euler.copy())
+        b["solve"].append(self.team.last_solve_times() * 1e3)
+        b["distance"].append(np.linalg.norm(pos[self._i] - pos[self._j], axis=1))
+        b["clearance"].append(np.linalg.norm(pos[:, None, :] - self._centers[None], axis=2) - self._radii)
+        if len(b["time"]) >= self.flush_every:
+            self.flush()
+
+    def flush(self) -> None:
+        """Send the buffered time series as columns."""
+        b = self._buffer
+        if not b["time"]:
+            return
+        arr = {k: np.asarray(v) for k, v in b.items()}
+        for v in b.values():
+            v.clear()
+        times = [rr.TimeColumn("sim_time", duration=arr["time"])]
+        send = self.rec.send_columns
+        steps = len(arr["time"])
+        for i in range(self.n):
+            q = f"Q{i + 1}"
+            send(f"world/quad_{i + 1}", times,
+                 rr.Transform3D.columns(translation=arr["position"][:, i], quaternion=arr["quat"][:, i]))
+            send(f"world/trails/quad_{i + 1}", times, rr.Points3D.columns(positions=arr["position"][:, i]))
             for k, axis in enumerate(AXES):
-                rec.log(f"plots/input/{q}/{axis}", rr.Scalars([float(inputs[i, k])]))
+                send(f"plots/input/{axis}/{q}", times, rr.Scalars.columns(scalars=arr["inputs"][:, i, k]))
+                send(f"plots/solve_time/{q}/{axis}", times, rr.Scalars.columns(scalars=arr["solve"][:, i, k]))
             for k, name in enumerate(("roll", "pitch", "yaw")):
-                rec.log(f"plots/angles/{q}/{name}", rr.Scalars([float(states.euler[i, k])]))
+                send(f"plots/angles/{q}/{name}", times, rr.Scalars.columns(scalars=arr["euler"][:, i, k]))
+            for o in range(len(self._radii)):
+                send(f"plots/clearance/{q}O{o + 1}", times, rr.Scalars.columns(scalars=arr["clearance"][:, i, o]))
+        for p, (i, j) in enumerate(zip(self._i, self._j)):
+            send(f"plots/distance/Q{i + 1}{j + 1}", times, rr.Scalars.columns(scalars=arr["distance"][:, p]))
         if len(self._i):
-            d = np.linalg.norm(pos[self._i] - pos[self._j], axis=1)
-            for i, j, dist in zip(self._i, self._j, d):
-                rec.log(f"plots/distance/Q{i + 1}{j + 1}", rr.Scalars([float(dist)]))
-            rec.log("plots/distance/safety", rr.Scalars([self.safety_distance]))
+            send("plots/distance/safety", times, rr.Scalars.columns(scalars=np.full(steps, self.safety_distance)))
+        if len(self._radii):
+            send("plots/clearance/safety", times, rr.Scalars.columns(scalars=np.full(steps, self.safety_radius)))
+        for k, axis in enumerate(AXES):
+            send(f"plots/input/{axis}/max", times, rr.Scalars.columns(scalars=np.full(steps, self.limits[k])))
+            send(f"plots/input/{axis}/min", times, rr.Scalars.columns(scalars=np.full(steps, -self.limits[k])))
 
     def close(self) -> None:
-        self.rec.flush()
+        self.flush()
+        try:
+            self.rec.flush(timeout_sec=FLUSH_TIMEOUT)
+        except RuntimeError as err:
+            raise MjdmcError(f"rerun: the recording could not be delivered ({err})") from None
+        finally:
+            self.rec.disconnect()

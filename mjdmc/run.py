@@ -10,7 +10,9 @@ Outputs of `write_outputs(folder, result)` (written atomically):
   `time` (T,) [s]; `position`, `velocity` (T, N, 3) [m, m/s] and `euler`
   (T, N, 3) [rad] from MuJoCo; `inputs` (T, N, 4) axis commands sent to the
   mixer (u_x, u_y [rad/s^2], u_z [N], u_psi [rad/s^2]); `rotor_forces`
-  (T, N, 4) [N];
+  (T, N, 4) [N]; `solve_time` (T, N, 4) computation time per agent and axis
+  [s]; `constraint_active` (T, N, 3) whether x, y, z carried an output
+  constraint;
 - `scenario.json`: the resolved scenario (after overrides).
 """
 
@@ -33,7 +35,16 @@ from mjdmc.sim.loop import fly
 from mjdmc.sim.metrics import summarise
 from mjdmc.sim.stepping import Simulation
 
-__all__ = ["RunResult", "load_scenario", "simulate", "write_outputs"]
+__all__ = ["RerunTarget", "RunResult", "load_scenario", "simulate", "write_outputs"]
+
+
+@dataclass(frozen=True)
+class RerunTarget:
+    """Where a run is streamed: an .rrd `path`, a viewer to `spawn`, a viewer URL to `connect` to."""
+
+    path: Path | None = None
+    spawn: bool = False
+    connect: str | None = None
 
 
 @dataclass
@@ -48,11 +59,13 @@ class RunResult:
 
 
 def simulate(scenario: Scenario, on_step: Callable[[], None] | None = None,
-             rerun_path: Path | None = None) -> RunResult:
+             rerun_path: Path | None = None, rerun: RerunTarget | None = None) -> RunResult:
     """Fly `scenario` in MuJoCo; deterministic for a given scenario.
 
-    `on_step()` after each control step (progress); with `rerun_path`, the run
-    is streamed to that .rrd file while it is simulated."""
+    `on_step()` after each control step (progress); with `rerun_path` (or a
+    `rerun` target), the run is streamed to Rerun while it is simulated."""
+    if rerun is None and rerun_path is not None:
+        rerun = RerunTarget(path=rerun_path)
     scene = build_scene(SceneConfig(starts=scenario.starts, obstacles=scenario.obstacles,
                                     timestep=scenario.timestep, safety_radius=scenario.avoidance.safety_radius))
     team = build_team(scene.starts, np.array(scenario.adjacency), scenario.formation, scenario.control,
@@ -60,12 +73,16 @@ def simulate(scenario: Scenario, on_step: Callable[[], None] | None = None,
     sim = Simulation(scene, control_period=scenario.control.sample_time,
                      safety_distance=2 * scenario.avoidance.safety_radius)
     recorder = None
-    if rerun_path is not None:
+    if rerun is not None:
         from mjdmc.recording import RerunRecorder
 
-        recorder = RerunRecorder(rerun_path, scene, team, scenario.avoidance.safety_radius)
+        recorder = RerunRecorder(scene, team, scenario.avoidance.safety_radius, scenario.control.limits.per_axis,
+                                 path=rerun.path, spawn=rerun.spawn, connect=rerun.connect)
+    solve_time, active = [], []
 
     def each_step(t, states, inputs):
+        solve_time.append(team.last_solve_times())
+        active.append(team.constraint_activity())
         if recorder is not None:
             recorder.log_step(t, states, inputs)
         if on_step is not None:
@@ -74,6 +91,8 @@ def simulate(scenario: Scenario, on_step: Callable[[], None] | None = None,
     wall = time.perf_counter()
     trajectory = fly(sim, team, scenario.duration, each_step).arrays()
     wall = time.perf_counter() - wall
+    trajectory["solve_time"] = np.asarray(solve_time)
+    trajectory["constraint_active"] = np.asarray(active)
     if recorder is not None:
         recorder.close()
     metrics = summarise(scenario.name, trajectory, sim, team, wall)
@@ -93,9 +112,22 @@ def _jsonable(obj):
     return obj
 
 
-def write_outputs(folder: Path, result: RunResult) -> None:
-    """metrics.json, timeseries.npz and scenario.json in `folder`, all or nothing."""
+def write_outputs(folder: Path, result: RunResult, plots: bool = False) -> None:
+    """metrics.json, timeseries.npz, scenario.json (and with `plots` the figures of
+    `mjdmc.plots`) in `folder`, all or nothing."""
     with atomic_output_dir(folder) as tmp:
         write_json(tmp / "metrics.json", result.metrics)
         np.savez_compressed(tmp / "timeseries.npz", **result.trajectory)
         (tmp / "scenario.json").write_text(json.dumps(_jsonable(result.scenario), indent=2) + "\n")
+        if plots:
+            write_run_figures(tmp, result)
+
+
+def write_run_figures(folder: Path, result: RunResult) -> list[Path]:
+    """The thesis' figure set of a run (`mjdmc.plots`) in `folder`."""
+    from mjdmc.plots import write_figures
+
+    scenario, scene = result.scenario, result.simulation.scene
+    return write_figures(folder, result.trajectory, scenario.avoidance.safety_radius,
+                         scenario.control.limits.per_axis, scene.obstacle_centers, scene.obstacle_radii,
+                         scenario.name)

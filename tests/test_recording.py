@@ -20,13 +20,27 @@ def test_recording_holds_the_scene_poses_predictions_and_series(tmp_path):
                  "--quiet"]) == 0
     store = RrdReader(str(rrd)).stream().collect()
     paths = set(store.schema().entity_paths())
-    for path in ["/world/ground", "/world/obstacles", "/world/quad_1", "/world/quad_1/body", "/world/quad_1/rotors",
-                 "/world/quad_1/safety", "/world/trails/quad_3", "/world/predictions/quad_2", "/plots/distance/Q12",
-                 "/plots/distance/Q23", "/plots/distance/safety", "/plots/input/Q1/x", "/plots/input/Q3/psi",
-                 "/plots/angles/Q2/roll"]:
+    for path in ["/world/ground", "/world/obstacles", "/world/formation", "/world/quad_1", "/world/quad_1/body",
+                 "/world/quad_1/rotors", "/world/quad_1/safety", "/world/trails/quad_3", "/world/predictions/quad_2",
+                 "/plots/distance/Q12", "/plots/distance/Q23", "/plots/distance/safety", "/plots/clearance/Q1O2",
+                 "/plots/clearance/Q3O1", "/plots/clearance/safety", "/plots/input/x/Q1", "/plots/input/psi/Q3",
+                 "/plots/input/z/max", "/plots/input/z/min", "/plots/angles/Q2/roll", "/plots/solve_time/Q1/x",
+                 "/plots/solve_time/Q3/psi"]:
         assert path in paths, path
-    rows = sum(c.num_rows for c in store.stream() if c.entity_path == "/world/quad_1" and not c.is_static)
-    assert rows == 40  # one pose per control step: 2 s / 0.05 s
+
+    def rows(entity):
+        return sum(c.num_rows for c in store.stream() if c.entity_path == entity and not c.is_static)
+
+    steps = 40  # 2 s / 0.05 s
+    for entity in ["/world/quad_1", "/world/trails/quad_2", "/world/predictions/quad_3", "/plots/distance/Q13",
+                   "/plots/clearance/Q2O1", "/plots/input/y/Q2", "/plots/angles/Q3/yaw", "/plots/solve_time/Q2/z"]:
+        assert rows(entity) == steps, entity
+    # one text entry per switch of an output constraint, on the agent's events entity
+    active = np.load(tmp_path / "out" / "timeseries.npz")["constraint_active"]
+    switches = np.diff(np.concatenate([np.zeros((1,) + active.shape[1:], bool), active]).astype(int), axis=0) != 0
+    assert switches.sum() > 0
+    for i in range(active.shape[1]):
+        assert rows(f"/events/constraints/Q{i + 1}") == switches[:, i].sum()
     assert not list(tmp_path.glob(".*partial"))
 
 
@@ -35,7 +49,8 @@ def test_recording_does_not_change_the_simulation(tmp_path):
     plain = simulate(scenario)
     recorded = simulate(scenario, rerun_path=tmp_path / "r.rrd")
     for key, value in plain.trajectory.items():
-        np.testing.assert_array_equal(value, recorded.trajectory[key])
+        if key != "solve_time":  # wall-clock measurements
+            np.testing.assert_array_equal(value, recorded.trajectory[key])
     assert {k: v for k, v in plain.metrics.items() if k not in TIMING} == \
         {k: v for k, v in recorded.metrics.items() if k not in TIMING}
 
@@ -53,3 +68,31 @@ def test_quaternions_match_mujoco_convention():
     mujoco.mju_mulQuat(tmp, qz, qy)
     mujoco.mju_mulQuat(q, tmp, qx)
     np.testing.assert_allclose(euler_to_quat_xyzw(euler)[0], [q[1], q[2], q[3], q[0]], atol=1e-12)
+
+
+def test_connect_streams_to_a_running_viewer_and_rejects_bad_urls(tmp_path, capsys):
+    import rerun as rr
+
+    server = rr.RecordingStream("test-viewer")
+    url = server.serve_grpc(grpc_port=19876)
+    try:
+        assert main(["run", str(CASE4), "--duration", "0.5", "--out", str(tmp_path / "a"), "--connect", url,
+                     "--quiet"]) == 0
+    finally:
+        server.disconnect()
+    assert main(["run", str(CASE4), "--duration", "0.5", "--out", str(tmp_path / "b"), "--connect", "http://x",
+                 "--quiet"]) == 2
+    assert main(["run", str(CASE4), "--duration", "0.5", "--out", str(tmp_path / "c"), "--connect",
+                 "rerun+http://127.0.0.1:9/proxy", "--quiet"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err[0].startswith("mjdmc: error: --connect: expected a Rerun URL")
+    assert err[1].startswith("mjdmc: error: --connect: no Rerun viewer accepts connections at 127.0.0.1:9")
+    assert not (tmp_path / "b").exists() and not (tmp_path / "c").exists()
+
+
+def test_spawn_without_a_display_fails_cleanly(tmp_path, monkeypatch, capsys):
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    assert main(["run", str(CASE4), "--duration", "0.5", "--out", str(tmp_path / "a"), "--spawn", "--quiet"]) == 2
+    assert "--spawn: no display" in capsys.readouterr().err
+    assert not (tmp_path / "a").exists()

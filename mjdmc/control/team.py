@@ -53,6 +53,14 @@ class DistributedTeam:
         inboxes = self.network.deliver(states, [agent.information for agent in self.agents])
         return np.array([agent.step(states.agent(i), inboxes[i]) for i, agent in enumerate(self.agents)])
 
+    def constraint_activity(self) -> np.ndarray:
+        """(N, 3) bool: which of x, y, z carried an output constraint at the last step."""
+        return np.array([a.avoidance.active if a.avoidance is not None else np.zeros(3, bool) for a in self.agents])
+
+    def last_solve_times(self) -> np.ndarray:
+        """(N, 4) computation time of the last step per agent and axis [s]."""
+        return np.array([[times[-1] for times in a.log.solve_time] for a in self.agents])
+
 
 def build_team(starts: np.ndarray, adjacency, formation: FormationConfig, config: DmcConfig,
                quad: QuadParams, avoidance: AvoidanceConfig = AvoidanceConfig(),
