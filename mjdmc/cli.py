@@ -1,4 +1,4 @@
-"""Command line: `mjdmc run SCENARIO.toml`.
+"""Command line: `mjdmc run SCENARIO.toml`, `mjdmc reproduce`, `mjdmc bench`.
 
 Exit codes: 0 success, 2 bad input (one line naming the field), 1 runtime failure.
 """
@@ -28,6 +28,13 @@ def _parser() -> argparse.ArgumentParser:
                      help="stream the run to a running Rerun viewer (e.g. rerun+http://127.0.0.1:9876/proxy)")
     run.add_argument("--plots", action="store_true", help="write the thesis' figure set (PNG) in the output folder")
     run.add_argument("--quiet", action="store_true", help="no progress bar or summary")
+    rep = sub.add_parser("reproduce", help="fly every thesis scenario and write REPORT.md beside the thesis")
+    rep.add_argument("--out", type=Path, default=Path("out") / "reproduction", help="output folder")
+    rep.add_argument("--jobs", type=int, default=2, help="parallel processes (default 2)")
+    rep.add_argument("--only", nargs="+", metavar="NAME", help="only these scenarios of scenarios/thesis/")
+    rep.add_argument("--duration", type=float, help="override every scenario's simulated seconds (short checks)")
+    rep.add_argument("--doc", type=Path, metavar="PATH.md",
+                     help="also write the report there, with figures copied beside it")
     return parser
 
 
@@ -36,6 +43,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if args.command == "run":
             return _run(args)
+        if args.command == "reproduce":
+            return _reproduce(args)
     except ConfigError as err:
         print(f"mjdmc: error: {err}", file=sys.stderr)
         return 2
@@ -80,6 +89,19 @@ def _run(args) -> int:
         print(f"wrote {out}/metrics.json, {out}/timeseries.npz, {out}/scenario.json"
               + (", figures *.png" if args.plots else "")
               + (f" and {args.rerun} (open with: rerun {args.rerun})" if args.rerun else ""))
+    return 0
+
+
+def _reproduce(args) -> int:
+    from mjdmc.reproduce import reproduce
+
+    results = reproduce(args.out, jobs=args.jobs, only=args.only, duration=args.duration, doc=args.doc)
+    failed = [n for n, m in results.items() if "error" in m]
+    print(f"wrote {args.out}/REPORT.md ({len(results)} scenarios" + (f", {len(failed)} failed" if failed else "")
+          + ")" + (f" and {args.doc}" if args.doc else ""))
+    if failed:
+        print(f"mjdmc: failed: {', '.join(failed)} (see {args.out}/REPORT.md)", file=sys.stderr)
+        return 1
     return 0
 
 

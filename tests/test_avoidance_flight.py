@@ -1,4 +1,4 @@
-"""Cases 1-4 flown in MuJoCo, judged on MuJoCo's own state (results in docs/scenarios.md).
+"""Cases 1-4 flown in MuJoCo, judged on MuJoCo's own state (results in docs/reproduction.md).
 
 The full thesis runs take minutes each: they are marked slow (`make test-slow`).
 Where the thesis' strategy does not meet the safety requirements in rigid-body
