@@ -35,6 +35,14 @@ def _parser() -> argparse.ArgumentParser:
     rep.add_argument("--duration", type=float, help="override every scenario's simulated seconds (short checks)")
     rep.add_argument("--doc", type=Path, metavar="PATH.md",
                      help="also write the report there, with figures copied beside it")
+    bench = sub.add_parser("bench", help="measure solver, controller and closed-loop speed (BENCHMARKS.md)")
+    bench.add_argument("--quick", action="store_true", help="2 s runs, one repeat, 240 Hz only (under a minute)")
+    bench.add_argument("--agents", type=int, nargs="+", metavar="N", help="team sizes (default 4 16 64)")
+    bench.add_argument("--duration", type=float, help="simulated seconds per run (default 10)")
+    bench.add_argument("--repeats", type=int, help="runs per measurement, the median is reported (default 3)")
+    bench.add_argument("--json", type=Path, default=Path("out") / "bench.json", help="results file")
+    bench.add_argument("--markdown", type=Path, metavar="BENCHMARKS.md",
+                       help="write the table between the bench markers of this file")
     return parser
 
 
@@ -45,6 +53,8 @@ def main(argv: list[str] | None = None) -> int:
             return _run(args)
         if args.command == "reproduce":
             return _reproduce(args)
+        if args.command == "bench":
+            return _bench(args, argv)
     except ConfigError as err:
         print(f"mjdmc: error: {err}", file=sys.stderr)
         return 2
@@ -102,6 +112,25 @@ def _reproduce(args) -> int:
     if failed:
         print(f"mjdmc: failed: {', '.join(failed)} (see {args.out}/REPORT.md)", file=sys.stderr)
         return 1
+    return 0
+
+
+def _bench(args, argv) -> int:
+    import json
+
+    from mjdmc.bench import QUICK, BenchConfig, markdown, run_bench, update_markdown, with_overrides
+
+    config = with_overrides(QUICK if args.quick else BenchConfig(), args.agents, args.duration, args.repeats)
+    config.validate()
+    results = run_bench(config)
+    command = "mjdmc bench " + " ".join(argv if argv is not None else sys.argv[1:])[len("bench"):].strip()
+    results["command"] = command.strip()
+    args.json.parent.mkdir(parents=True, exist_ok=True)
+    args.json.write_text(json.dumps(results, indent=2) + "\n")
+    section = markdown(results, results["command"])
+    if args.markdown is not None:
+        update_markdown(args.markdown, section)
+    print(section)
     return 0
 
 

@@ -12,7 +12,8 @@ in one line (`ConfigError`).  Schema (defaults are Table 6.1's):
                   move_suppression = 1.001 | {x, y, z, psi}, setpoint_filter = 0.6,
                   barrier_weight = 1.0, torque_limit = 12.0, thrust_limit = 20.0,
                   solver = "proxqp", input_constraint = "barrier" | "hard",
-                  consensus = "euler_step" | "normalised" | "information_state"
+                  consensus = "euler_step" | "normalised" | "information_state",
+                  engine = "batched" | "per_agent" (same results; see mjdmc.control.batched)
     [formation]   shape = "ring" | "explicit", radius = 7.5, altitude = 15.0,
                   altitude_step = 0.0, offsets = [[dx, dy], ...] (explicit)
     [topology]    adjacency = N x N of 0/1 (a_ij = 1: i receives from j), required
@@ -58,7 +59,7 @@ SCHEMA: dict[str, Any] = {
     "control": {"sample_time": NUMBER, "prediction_horizon": INTEGER, "control_horizon": INTEGER,
                 "move_suppression": "lambda", "setpoint_filter": NUMBER, "barrier_weight": NUMBER,
                 "torque_limit": NUMBER, "thrust_limit": NUMBER, "solver": STRING,
-                "input_constraint": STRING, "consensus": STRING},
+                "input_constraint": STRING, "consensus": STRING, "engine": STRING},
     "formation": {"shape": STRING, "radius": NUMBER, "altitude": NUMBER, "altitude_step": NUMBER,
                   "offsets": "pairs"},
     "topology": {"adjacency": "matrix"},

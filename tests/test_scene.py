@@ -69,3 +69,10 @@ def test_bad_input_raises_the_package_error_naming_the_value(config, message):
         build_scene(SceneConfig(**config))
     assert isinstance(info.value, MjdmcError)
     assert "\n" not in str(info.value)
+
+
+def test_scene_uses_the_requested_timestep():
+    # the robot file carries its own <option timestep>; the scene's must win
+    for timestep in (1 / 240, 0.001):
+        scene = build_scene(SceneConfig(starts=((0.0, 0.0, 0.0, 0.0), (3.0, 0.0, 0.0, 0.0)), timestep=timestep))
+        assert scene.model.opt.timestep == timestep

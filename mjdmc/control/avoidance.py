@@ -193,3 +193,65 @@ class AgentAvoidance:
                 low, high = shape_bounds(sigma1, free[a, -1], vertical=a == 2)
             lo[a] = max(lo[a], low)
             hi[a] = min(hi[a], high)
+
+
+def shape_bounds_array(sigma1: np.ndarray, sigma2: np.ndarray, vertical: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """`shape_bounds` for arrays of (sigma_1, sigma_2, vertical), element by element."""
+    equal = np.isclose(sigma1, sigma2, rtol=0.0, atol=1e-9)
+    rising = equal | (sigma1 < sigma2)
+    inf = np.full(sigma1.shape, np.inf)
+    low = np.where(rising, -inf, sigma1)  # horizontal rows
+    high = np.where(rising, sigma1, inf)
+    cap = rising & (sigma1 > 0)  # (a), (g): 0 <= z <= sigma_1; else z >= 0 ((c), (e), (f), (h))
+    above = ~rising & (sigma1 >= 0) & ((sigma2 > 0) | (sigma1 > 0))  # (b), (d): z >= sigma_1
+    v_low = np.where(above, sigma1, 0.0)
+    v_high = np.where(cap, sigma1, inf)
+    return np.where(vertical, v_low, low), np.where(vertical, v_high, high)
+
+
+def team_bounds(avoidances: list[AgentAvoidance], positions: np.ndarray, free: np.ndarray,
+                in_neighbours: list[list[int]]) -> tuple[np.ndarray, np.ndarray] | None:
+    """`AgentAvoidance.bounds` of every agent at once for Cases 2 and 4 with the "shape" rule:
+    (lower, upper), each (N, 3), constant over the horizon; positions (N, 3), free (N, 3, n_p).
+    Updates each agent's `previous_position` and `active` as `bounds` does.  None for the other
+    cases and rules (the caller then asks each agent)."""
+    config = avoidances[0].config
+    if config.case not in (2, 4) or config.rule != "shape":
+        return None
+    n = len(avoidances)
+    lo, hi = np.full((n, 3), -np.inf), np.full((n, 3), np.inf)
+    if config.case == 2:
+        agent = np.repeat(np.arange(n), [len(j) for j in in_neighbours])
+        if len(agent):
+            other = positions[np.concatenate([np.asarray(j, dtype=int) for j in in_neighbours])]
+            axis = np.array([DIRECTIONS.index(config.directions[i]) for i in agent])
+            distance = np.linalg.norm(free[agent] - other[:, :, None], axis=1)  # (E, n_p), (5.2)
+            _shape_into(distance, free[agent, axis], axis, agent, config.distance, lo, hi)
+    elif len(avoidances[0].radii):
+        centers, radii = avoidances[0].centers, avoidances[0].radii
+        m = len(radii)
+        clearance = np.linalg.norm(free[:, None, :, :] - centers[None, :, :, None], axis=2) - radii[None, :, None]
+        agent = np.repeat(np.arange(n), m * 3)
+        obstacle = np.tile(np.repeat(np.arange(m), 3), n)
+        axis = np.tile(np.arange(3), n * m)
+        _shape_into(clearance[agent, obstacle], free[agent, axis], axis, agent, config.distance, lo, hi)
+    for i, a in enumerate(avoidances):
+        a.previous_position = positions[i].copy()
+        a.active = np.isfinite(lo[i]) | np.isfinite(hi[i])
+    return lo, hi
+
+
+def _shape_into(distance: np.ndarray, along: np.ndarray, axis: np.ndarray, agent: np.ndarray, r_a: float,
+                lo: np.ndarray, hi: np.ndarray) -> None:
+    """Table 5.1 for E (agent, other, axis) rows: distance (E, n_p) to the other body, the agent's
+    prediction along the axis (E, n_p); the tightest bounds go into lo, hi (N, 3)."""
+    near = distance <= r_a
+    hit = near.any(axis=1)
+    if not hit.any():
+        return
+    rows = np.flatnonzero(hit)
+    k1 = near[rows].argmax(axis=1)
+    sigma1 = along[rows, k1]
+    low, high = shape_bounds_array(sigma1, along[rows, -1], axis[rows] == 2)
+    np.maximum.at(lo, (agent[rows], axis[rows]), low)
+    np.minimum.at(hi, (agent[rows], axis[rows]), high)

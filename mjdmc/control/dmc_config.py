@@ -13,6 +13,9 @@ from mjdmc.control.optimizer import INPUT_CONSTRAINT_MODES, check_solver
 from mjdmc.errors import ConfigError
 
 
+ENGINES = ("batched", "per_agent")
+
+
 @dataclass(frozen=True)
 class DmcConfig:
     """DMC parameters, shared by every agent.
@@ -28,6 +31,9 @@ class DmcConfig:
         solver: qpsolvers backend name.
         input_constraint: "barrier" (5.6) or "hard" (plain-QP bounds).
         consensus: reading of (4.3), see `mjdmc.control.consensus`.
+        engine: "batched" (all agents stepped together in arrays,
+            `mjdmc.control.batched`) or "per_agent" (one `DmcAgent.step`
+            per agent, the reference); the results agree to rounding.
     """
 
     sample_time: float = 0.05
@@ -40,6 +46,7 @@ class DmcConfig:
     solver: str = "proxqp"
     input_constraint: str = "barrier"
     consensus: str = "euler_step"
+    engine: str = "batched"
 
     def __post_init__(self) -> None:
         lam = self.move_suppression
@@ -62,5 +69,7 @@ class DmcConfig:
             raise ConfigError(f"control.input_constraint: expected one of {INPUT_CONSTRAINT_MODES}, "
                               f"got {self.input_constraint!r}")
         check_solver(self.solver)
+        if self.engine not in ENGINES:
+            raise ConfigError(f"control.engine: expected one of {ENGINES}, got {self.engine!r}")
         if self.consensus not in CONSENSUS_READINGS:
             raise ConfigError(f"topology.consensus: expected one of {CONSENSUS_READINGS}, got {self.consensus!r}")

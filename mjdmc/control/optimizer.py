@@ -28,7 +28,7 @@ caller so that the whole command u_f + u^- + du_1 stays within the limits.
 
 Infeasible output constraints (they conflict with each other or with the
 rate bounds) are softened deliberately, never dropped: a linear programme
-(HiGHS, `scipy.optimize.linprog`) finds the least uniform relaxation
+(HiGHS through `highspy`, `mjdmc.control.relaxation`) finds the least uniform relaxation
 s* >= 0 such that lo - s* <= G du <= hi + s* has a solution within the
 bounds (the smallest worst-case violation of the predicted output bounds,
 in the output's unit), then the problem is solved with the relaxed rows.
@@ -41,10 +41,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import linprog
 
 from mjdmc.control.dynamic_matrix import AxisDmcModel
 from mjdmc.control.qp_backend import check_solver, make_backend
+from mjdmc.control.relaxation import RelaxationLp
 from mjdmc.errors import ConfigError, SimulationError
 
 INPUT_CONSTRAINT_MODES = ("barrier", "hard")
@@ -93,6 +93,7 @@ class MoveOptimizer:
         self.tolerance = tolerance
         self.max_newton = max_newton
         self._qp_calls = 0
+        self._relaxation: RelaxationLp | None = None
 
     # -- public -------------------------------------------------------------------------
     def solve(self, error: np.ndarray, lower: float, upper: float,
@@ -123,21 +124,13 @@ class MoveOptimizer:
         return MoveSolution(np.asarray(moves, dtype=float), status, iterations, self._qp_calls, relaxation)
 
     def _least_relaxation(self, rows, lower, upper) -> tuple[float, np.ndarray]:
-        """Smallest s >= 0 with rows relaxed by s feasible for some du in [lower, upper]^n_u, and that du.
-
-        A linear programme, solved by HiGHS (scipy.optimize.linprog): exact and robust on
-        these tiny, badly scaled problems."""
-        n, G = self.model.n_u, self.model.G
-        low, high = rows
-        up, lo = np.isfinite(high), np.isfinite(low)
-        A = np.vstack([np.hstack([G[up], -np.ones((up.sum(), 1))]), np.hstack([-G[lo], -np.ones((lo.sum(), 1))])])
-        b = np.concatenate([high[up], -low[lo]])
-        result = linprog(np.r_[np.zeros(n), 1.0], A_ub=A, b_ub=b, bounds=[(lower, upper)] * n + [(0.0, None)],
-                         method="highs")
-        if result.status != 0:
-            raise SimulationError(f"least relaxation of the output constraints failed: {result.message}")
+        """Smallest s >= 0 with rows relaxed by s feasible for some du in [lower, upper]^n_u, and that du
+        (`mjdmc.control.relaxation`: HiGHS, exact and robust on these tiny, badly scaled problems)."""
+        if self._relaxation is None:
+            self._relaxation = RelaxationLp(self.model.G)
+        s, x = self._relaxation.solve(rows[0], rows[1], lower, upper)
         # a little more than the optimum (1e-4 in the output's unit), so that the relaxed set has an interior
-        return float(result.x[-1]) * (1 + 1e-6) + 1e-4, np.clip(result.x[:n], lower, upper)
+        return s * (1 + 1e-6) + 1e-4, np.clip(x, lower, upper)
 
     @staticmethod
     def _relaxed(rows, s):

@@ -16,6 +16,14 @@ a row is inactive.
   reports these well-posed but badly scaled problems (rows of G from 6e-4
   to 0.7) as primal infeasible after 3 iterations; the functional
   `proxqp.dense.solve` that qpsolvers calls cannot change them.
+  Working set (exact, on by default): most of the n_p rows are redundant
+  (neighbouring rows of G are nearly parallel), and ProxSuite's cost grows
+  with the number of rows (~45 us for 4 rows, ~1.5 ms for 360).  So the QP
+  is first solved with a few rows - the previous solution's active rows and
+  those the box-constrained optimum violates most - and rows still violated
+  by the solution are added until none is (at most `MAX_ROUNDS` rounds,
+  else the full problem).  A solution of the reduced problem that satisfies
+  every row is the solution of the full one (its feasible set is a subset).
 * `QpsolversBackend` (any other installed qpsolvers backend by name): a
   fresh `qpsolvers.solve_qp` call with the finite rows only.
 """
@@ -28,6 +36,9 @@ import qpsolvers
 from mjdmc.errors import ConfigError
 
 BIG = 1e20  # ProxSuite's stand-in for an infinite bound
+ROW_TOLERANCE = 1e-7  # a row counts as satisfied within ProxSuite's eps_abs
+ADD_PER_ROUND = 4  # most violated rows added to the working set per round
+MAX_ROUNDS = 12
 
 
 def check_solver(name: str) -> str:
@@ -54,19 +65,23 @@ class QpsolversBackend:
 class ProxqpBackend:
     """Persistent, warm-started ProxSuite dense QP with C fixed at construction."""
 
-    def __init__(self, C: np.ndarray, eps_abs: float = 1e-7):
+    def __init__(self, C: np.ndarray, eps_abs: float = 1e-7, working_set: bool = True):
         from proxsuite import proxqp
 
         self._proxqp = proxqp
         self.C = np.ascontiguousarray(C, dtype=float)
         self._n, self._m = C.shape[1], C.shape[0]
         self.eps_abs = eps_abs
+        self.working_set = working_set
         self._qp = None
+        self._sized: dict[int, object] = {}  # working-set QPs by row capacity
+        self._last_active = np.zeros(0, dtype=int)
         self.failures = 0
+        self.rounds = 0
 
-    def _new_qp(self):
+    def _new_qp(self, m: int | None = None):
         proxqp = self._proxqp
-        qp = proxqp.dense.QP(self._n, 0, self._m, box_constraints=True)
+        qp = proxqp.dense.QP(self._n, 0, self._m if m is None else m, box_constraints=True)
         settings = qp.settings
         settings.eps_abs = self.eps_abs
         settings.eps_rel = 0.0
@@ -81,6 +96,71 @@ class ProxqpBackend:
         return qp
 
     def solve(self, H, g, l, u, lb=None, ub=None) -> np.ndarray | None:
+        if self.working_set:
+            x = self._solve_working_set(H, g, l, u, lb, ub)
+            if x is not None:
+                return x
+        return self._solve_full(H, g, l, u, lb, ub)
+
+    def _solve_working_set(self, H, g, l, u, lb, ub) -> np.ndarray | None:
+        """The full QP's solution through reduced QPs, or None (then the full QP decides)."""
+        rows = np.flatnonzero(np.isfinite(l) | np.isfinite(u))
+        if len(rows) == 0:
+            return None
+        C, lo, hi = self.C[rows], l[rows], u[rows]
+        start = np.linalg.solve(H, -g)
+        if lb is not None:
+            start = np.clip(start, lb, ub)
+        in_work = np.zeros(self._m, dtype=bool)
+        in_work[self._last_active] = True
+        in_work = in_work[rows]
+        violation = _violation(C @ start, lo, hi)
+        violation[in_work] = -1.0
+        in_work[np.argsort(-violation)[:ADD_PER_ROUND]] = True
+        tolerance = ROW_TOLERANCE * (1 + np.minimum(np.abs(lo), np.abs(hi)))
+        for _ in range(MAX_ROUNDS):
+            self.rounds += 1
+            x = self._solve_rows(H, g, C[in_work], lo[in_work], hi[in_work], lb, ub)
+            if x is None:
+                return None
+            r = C @ x
+            violation = _violation(r, lo, hi)
+            bad = violation > tolerance
+            if not bad.any():
+                tight = in_work & ((np.abs(r - hi) <= 1e-6 * (1 + np.abs(r))) | (np.abs(r - lo) <= 1e-6 * (1 + np.abs(r))))
+                self._last_active = rows[tight]
+                return x
+            new = bad & ~in_work
+            if not new.any():  # violated rows are in the working set: the solver's tolerance; full QP decides
+                return None
+            violation[~new] = -1.0
+            in_work[np.argsort(-violation)[:min(ADD_PER_ROUND, int(new.sum()))]] = True
+        return None
+
+    def _solve_rows(self, H, g, C, l, u, lb, ub) -> np.ndarray | None:
+        """min 1/2 x'Hx + g'x s.t. l <= C x <= u, box: a persistent QP per row capacity (multiples of 4,
+        padded with copies of the first row whose bounds are +-BIG)."""
+        m = len(C)
+        cap = -(-m // 4) * 4
+        pad = cap - m
+        Cp = np.vstack([C, np.repeat(C[:1], pad, axis=0)]) if pad else C
+        lp = np.concatenate([np.where(np.isfinite(l), l, -BIG), np.full(pad, -BIG)])
+        up = np.concatenate([np.where(np.isfinite(u), u, BIG), np.full(pad, BIG)])
+        lb = np.full(self._n, -BIG) if lb is None else np.where(np.isfinite(lb), lb, -BIG)
+        ub = np.full(self._n, BIG) if ub is None else np.where(np.isfinite(ub), ub, BIG)
+        qp = self._sized.get(cap)
+        if qp is None:
+            qp = self._sized[cap] = self._new_qp(cap)
+            qp.init(H, g, None, None, Cp, lp, up, lb, ub)
+        else:
+            qp.update(H=H, g=g, C=Cp, l=lp, u=up, l_box=lb, u_box=ub, update_preconditioner=False)
+        qp.solve()
+        if qp.results.info.status != self._proxqp.QPSolverOutput.PROXQP_SOLVED:
+            del self._sized[cap]
+            return None
+        return qp.results.x.copy()
+
+    def _solve_full(self, H, g, l, u, lb=None, ub=None) -> np.ndarray | None:
         l = np.where(np.isfinite(l), l, -BIG)
         u = np.where(np.isfinite(u), u, BIG)
         lb = np.full(self._n, -BIG) if lb is None else np.where(np.isfinite(lb), lb, -BIG)
@@ -97,6 +177,11 @@ class ProxqpBackend:
             self.failures += 1
             return None
         return self._qp.results.x.copy()
+
+
+def _violation(r: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """How far each row value r lies outside [lo, hi] (0 inside)."""
+    return np.maximum(np.maximum(r - hi, lo - r), 0.0)
 
 
 def make_backend(solver: str, C: np.ndarray):

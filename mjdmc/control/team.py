@@ -86,4 +86,8 @@ def build_team(starts: np.ndarray, adjacency, formation: FormationConfig, config
 
     agents = [DmcAgent(i, design, starts[i], relative[i, network.in_neighbours[i]], z[i], agent_avoidance(i))
               for i in range(n)]
+    if config.engine == "batched":
+        from mjdmc.control.batched import BatchedTeam
+
+        return BatchedTeam(agents, network, offsets, z)
     return DistributedTeam(agents, network, offsets, z)

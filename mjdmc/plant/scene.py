@@ -21,7 +21,7 @@ import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 from dm_control import mjcf  # noqa: E402
 
-from mjdmc.errors import ConfigError  # noqa: E402
+from mjdmc.errors import ConfigError, SimulationError  # noqa: E402
 from mjdmc.plant.quad import DEFAULT_QUAD_XML, ROTOR_NAMES, QuadParams, params_from_model  # noqa: E402
 
 GROUND_HALF_SIZE = 200.0  # [m]
@@ -158,6 +158,9 @@ def _build_mjcf(config: SceneConfig, quad: QuadParams, starts: np.ndarray, cente
         # PyMJCF attaches a model only once: parse a fresh copy per agent
         quad_model = mjcf.from_xml_string(robot_xml)
         quad_model.model = f"quad_{i + 1}"
+        # the robot file's own <option> would otherwise win over the scene's when attached
+        quad_model.option.timestep = config.timestep
+        quad_model.option.gravity = [0, 0, -quad.gravity]
         if config.safety_radius:
             quad_model.worldbody.body["body"].add(
                 "geom", name="safety", type="sphere", size=[config.safety_radius],
@@ -176,6 +179,8 @@ def build_scene(config: SceneConfig, quad: QuadParams | None = None) -> Scene:
     starts, centers, radii = _validate(config, quad)
     root = _build_mjcf(config, quad, starts, centers, radii)
     model = mujoco.MjModel.from_xml_string(root.to_xml_string())
+    if model.opt.timestep != config.timestep:
+        raise SimulationError(f"scene compiled with timestep {model.opt.timestep} s, expected {config.timestep} s")
     data = mujoco.MjData(model)
     n = len(config.starts)
     name = lambda obj, s: mujoco.mj_name2id(model, obj, s)  # noqa: E731

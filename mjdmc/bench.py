@@ -1,0 +1,229 @@
+"""Benchmark harness (`mjdmc bench`, `tools/bench.py`): solver, controller and closed-loop speed.
+
+On the generated ring of N agents with avoidance on (`mjdmc.bench_scene`),
+at 240 Hz physics and at the scenarios' 500 Hz (2 ms), one process, one core:
+
+(a) per-axis solve time: every axis problem of the closed loop with the
+    default solver (median, p99); and the axis problems with an active output
+    constraint (the only ones that reach a QP solver) recorded in the
+    closed loop and replayed through `MoveOptimizer` with every installed
+    qpsolvers backend, in the same run;
+(b) per-agent control step time (all four axes, avoidance included);
+(c) the closed loop's real-time factor (simulated / wall time of `fly`:
+    observe, control, mix, physics with the contact and distance monitors);
+(d) MuJoCo alone stepping the same scene under constant hover thrust
+    (`mj_step` only);
+(e) the cost ratio, closed-loop wall time / MuJoCo-only wall time.
+
+Medians over `repeats` runs of `duration` simulated seconds.  The results go
+to a JSON file and, as a Markdown table, between the markers in BENCHMARKS.md.
+"""
+
+from __future__ import annotations
+
+import os
+import platform
+import statistics
+import time
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import qpsolvers
+
+from mjdmc.bench_scene import ring_scenario
+from mjdmc.control.optimizer import MoveOptimizer
+from mjdmc.errors import ConfigError
+from mjdmc.plant.scene import SceneConfig, build_scene
+
+MARK_BEGIN = "<!-- bench:begin -->"
+MARK_END = "<!-- bench:end -->"
+
+
+@dataclass(frozen=True)
+class BenchConfig:
+    """What to measure: team sizes, physics rates [s], simulated seconds per run, repeats."""
+
+    agents: tuple[int, ...] = (4, 16, 64)
+    timesteps: tuple[float, ...] = (1 / 240, 0.002)
+    duration: float = 10.0
+    repeats: int = 3
+    solver_agents: int = 16  # team size whose constrained problems are replayed per solver
+
+    def validate(self) -> None:
+        if not self.agents or any(n < 3 for n in self.agents):
+            raise ConfigError(f"bench.agents: expected team sizes >= 3, got {self.agents}")
+        if not self.duration > 0:
+            raise ConfigError(f"bench.duration: expected a positive number of seconds, got {self.duration}")
+        if self.repeats < 1:
+            raise ConfigError(f"bench.repeats: expected a positive integer, got {self.repeats}")
+
+
+QUICK = BenchConfig(agents=(4, 16, 64), timesteps=(1 / 240,), duration=2.0, repeats=1, solver_agents=4)
+
+
+def machine() -> dict:
+    return {"machine": platform.machine(), "processor": _cpu_name(), "cores": os.cpu_count(),
+            "python": platform.python_version(), "mujoco": mujoco.__version__, "numpy": np.__version__}
+
+
+def _cpu_name() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or "unknown"
+
+
+def mujoco_only(n: int, timestep: float, duration: float) -> float:
+    """Wall time [s] of `mj_step` alone on the ring scene of n quads under hover thrust."""
+    scenario = ring_scenario(n, timestep, duration)
+    scene = build_scene(SceneConfig(starts=scenario.starts, timestep=timestep))
+    model, data = scene.model, scene.data
+    hover = scene.quad.mass * scene.quad.gravity / 4
+    data.ctrl[scene.actuator_ids.reshape(-1)] = hover
+    steps = int(round(duration / timestep))
+    tic = time.perf_counter()
+    for _ in range(steps):
+        mujoco.mj_step(model, data)
+    return time.perf_counter() - tic
+
+
+def closed_loop(n: int, timestep: float, duration: float, record: bool = False):
+    """One closed-loop run: (wall time of the loop [s], per-axis samples [s], per-agent step samples [s],
+    metrics, recorded constrained problems)."""
+    from mjdmc.run import simulate
+
+    recorded = []
+    original = MoveOptimizer.solve
+    if record:
+        def recording(self, error, lower, upper, rows_low=None, rows_high=None):
+            recorded.append((id(self), self.model, error.copy(), lower, upper,
+                             None if rows_low is None else rows_low.copy(),
+                             None if rows_high is None else rows_high.copy()))
+            return original(self, error, lower, upper, rows_low, rows_high)
+        MoveOptimizer.solve = recording
+    try:
+        result = simulate(ring_scenario(n, timestep, duration))
+    finally:
+        MoveOptimizer.solve = original
+    axis = result.trajectory["solve_time"]  # (T, N, 4)
+    return result.metrics["wall_time_s"], axis.reshape(-1), axis.sum(axis=2).reshape(-1), result.metrics, recorded
+
+
+def replay(problems: list, solver: str, cfg) -> np.ndarray:
+    """Time [s] of each recorded constrained axis problem solved by a fresh optimiser per (agent, axis)
+    with `solver`, in the recorded order."""
+    optimizers, times = {}, []
+    for key, model, error, lower, upper, low, high in problems:
+        opt = optimizers.get(key)
+        if opt is None:
+            opt = optimizers[key] = MoveOptimizer(model, cfg.input_constraint, cfg.barrier_weight, solver)
+        tic = time.perf_counter()
+        opt.solve(error, lower, upper, low, high)
+        times.append(time.perf_counter() - tic)
+    return np.array(times)
+
+
+def _stats(samples: np.ndarray) -> dict:
+    us = np.asarray(samples) * 1e6
+    return {"median_us": float(np.median(us)), "p99_us": float(np.percentile(us, 99)), "count": int(us.size)}
+
+
+def run_bench(config: BenchConfig = BenchConfig(), progress=print) -> dict:
+    """Measure everything in `config`; returns the JSON-ready results."""
+    config.validate()
+    results = {"machine": machine(), "config": {"agents": list(config.agents), "timesteps": list(config.timesteps),
+                                                "duration_s": config.duration, "repeats": config.repeats},
+               "loops": [], "solvers": {}}
+    for timestep in config.timesteps:
+        for n in config.agents:
+            walls, mj = [], []
+            for r in range(config.repeats):
+                record = r == 0 and n == config.solver_agents and timestep == config.timesteps[0]
+                wall, axis, agent, metrics, recorded = closed_loop(n, timestep, config.duration, record)
+                walls.append(wall)
+                mj.append(mujoco_only(n, timestep, config.duration))
+                if record:
+                    results["solvers"] = solver_table(recorded, n, timestep)
+            loop = statistics.median(walls)
+            bare = statistics.median(mj)
+            row = {"agents": n, "timestep_s": timestep, "physics_hz": round(1 / timestep),
+                   "closed_loop_wall_s": loop, "closed_loop_rtf": config.duration / loop,
+                   "mujoco_only_wall_s": bare, "mujoco_only_rtf": config.duration / bare, "cost_ratio": loop / bare,
+                   "axis_solve": _stats(axis), "agent_step": _stats(agent),
+                   "qp_failures": metrics["qp_failures"], "qp_inexact": metrics["qp_inexact"],
+                   "min_pair_distance_m": metrics["min_pair_distance_m"], "walls_s": walls, "mujoco_walls_s": mj}
+            results["loops"].append(row)
+            progress(f"N={n:3d} {row['physics_hz']:3d} Hz: closed loop {row['closed_loop_rtf']:7.1f}x real time, "
+                     f"MuJoCo alone {row['mujoco_only_rtf']:7.1f}x, ratio {row['cost_ratio']:5.2f}, "
+                     f"axis median {row['axis_solve']['median_us']:.1f} us")
+    return results
+
+
+def solver_table(problems: list, n: int, timestep: float) -> dict:
+    """Replay the constrained problems through every installed backend (same problems, same order)."""
+    from mjdmc.control.dmc_config import DmcConfig
+
+    cfg = DmcConfig()
+    table = {"agents": n, "timestep_s": timestep, "problems": len(problems), "default": cfg.solver, "by_solver": {}}
+    for solver in sorted(qpsolvers.available_solvers):
+        try:
+            times = replay(problems, solver, cfg)
+            table["by_solver"][solver] = _stats(times)
+        except Exception as err:  # a backend that cannot solve these problems is reported, not hidden
+            table["by_solver"][solver] = {"error": f"{type(err).__name__}: {err}".splitlines()[0][:200]}
+    return table
+
+
+def markdown(results: dict, command: str) -> str:
+    """The BENCHMARKS.md section for `results`."""
+    m = results["machine"]
+    lines = [MARK_BEGIN, "", f"Command: `{command}`", "",
+             f"Machine: {m['processor']}, {m['cores']} cores (one used), {m['machine']}, Python {m['python']}, "
+             f"MuJoCo {m['mujoco']}, NumPy {m['numpy']}. {results['config']['duration_s']:g} s simulated per run, "
+             f"median of {results['config']['repeats']}.", "",
+             "| N | physics | closed loop [× real time] | MuJoCo alone [× real time] | cost ratio loop / MuJoCo | "
+             "axis solve median / p99 [µs] | agent step median / p99 [µs] | QP failures / inexact |",
+             "|---|---|---|---|---|---|---|---|"]
+    for r in results["loops"]:
+        a, s = r["axis_solve"], r["agent_step"]
+        lines.append(f"| {r['agents']} | {r['physics_hz']} Hz | {r['closed_loop_rtf']:.1f} | {r['mujoco_only_rtf']:.1f} "
+                     f"| {r['cost_ratio']:.2f} | {a['median_us']:.1f} / {a['p99_us']:.0f} | "
+                     f"{s['median_us']:.1f} / {s['p99_us']:.0f} | {r['qp_failures']} / {r['qp_inexact']} |")
+    sv = results.get("solvers")
+    if sv and sv.get("by_solver"):
+        lines += ["", f"Axis problems with an active output constraint, recorded in the N = {sv['agents']} "
+                      f"closed loop ({sv['problems']} problems) and replayed through `MoveOptimizer` with each "
+                      f"installed qpsolvers backend (default `{sv['default']}`: persistent ProxSuite QP):", "",
+                  "| solver | median [µs] | p99 [µs] | vs default (median) |", "|---|---|---|---|"]
+        base = sv["by_solver"].get(sv["default"], {}).get("median_us")
+        for name, st in sv["by_solver"].items():
+            if "error" in st:
+                lines.append(f"| {name} | failed: {st['error']} | | |")
+            else:
+                ratio = f"{st['median_us'] / base:.2f}×" if base else "—"
+                lines.append(f"| {name} | {st['median_us']:.0f} | {st['p99_us']:.0f} | {ratio} |")
+    lines += ["", MARK_END]
+    return "\n".join(lines)
+
+
+def update_markdown(path: Path, section: str) -> None:
+    """Replace the text between the bench markers in `path` (append it if absent)."""
+    text = path.read_text() if path.exists() else "# Benchmarks\n"
+    if MARK_BEGIN in text and MARK_END in text:
+        head, rest = text.split(MARK_BEGIN, 1)
+        tail = rest.split(MARK_END, 1)[1]
+        text = head + section + tail
+    else:
+        text = text.rstrip("\n") + "\n\n## Closed loop, controller and solvers (`mjdmc bench`)\n\n" + section + "\n"
+    path.write_text(text)
+
+
+def with_overrides(config: BenchConfig, agents=None, duration=None, repeats=None) -> BenchConfig:
+    changes = {k: v for k, v in (("agents", tuple(agents) if agents else None), ("duration", duration),
+                                 ("repeats", repeats)) if v is not None}
+    return replace(config, **changes)

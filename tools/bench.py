@@ -1,0 +1,12 @@
+"""Benchmark harness: `mjdmc bench` (see `mjdmc.bench`).
+
+    .venv/bin/python tools/bench.py --json BENCHMARKS.json --markdown BENCHMARKS.md   # the committed table
+    .venv/bin/python tools/bench.py --quick                                           # under a minute
+"""
+
+import sys
+
+from mjdmc.cli import main
+
+if __name__ == "__main__":
+    sys.exit(main(["bench", *sys.argv[1:]]))
