@@ -20,7 +20,7 @@ Entity paths (timeline `sim_time`, one row per control step):
   each time an output constraint switches on or off, naming the axis).
 
 Time series are buffered and sent with `send_columns` every `flush_every`
-control steps (1 s of simulated time by default): the recording is streamed
+control steps (5 s of simulated time by default): the recording is streamed
 while the run is simulated, at a fraction of the cost of one `log` call per
 value.  Logging only reads the simulation; it never changes it (test).
 """
@@ -43,7 +43,7 @@ from mjdmc.errors import ConfigError, MjdmcError
 from mjdmc.plant.state import AgentStates
 
 PREDICTION_STRIDE = 10  # log every 10th predicted point (0.5 s apart)
-DEFAULT_FLUSH_EVERY = 20  # control steps per batch (1 s at delta = 0.05 s)
+DEFAULT_FLUSH_EVERY = 100  # control steps per batch (5 s of simulated time at delta = 0.05 s)
 SPAWN_URL = "rerun+http://127.0.0.1:9876/proxy"
 
 
@@ -138,7 +138,7 @@ class RerunRecorder:
         self._centers, self._radii = scene.obstacle_centers, scene.obstacle_radii
         self._active = np.zeros((self.n, 3), dtype=bool)
         self._buffer: dict[str, list] = {k: [] for k in ("time", "position", "quat", "inputs", "euler", "solve",
-                                                       "distance", "clearance")}
+                                                       "distance", "clearance", "predicted")}
         self._log_static(scene, team, safety_radius)
 
     def _log_static(self, scene, team, safety_radius: float) -> None:
@@ -171,14 +171,10 @@ class RerunRecorder:
         log("plots/clearance/safety", rr.SeriesLines(colors=[[0, 160, 0]], names=["r_s"]), static=True)
 
     def log_step(self, time: float, states: AgentStates, inputs: np.ndarray) -> None:
-        """Buffer one control step's sample (predictions and constraint events go out at once)."""
+        """Buffer one control step's sample (constraint events go out at once)."""
         rec = self.rec
         rec.set_time("sim_time", duration=time)
         pos = states.position
-        for i, agent in enumerate(self.team.agents):
-            predicted = np.column_stack([p.values[1::PREDICTION_STRIDE] for p in agent.predictions[:3]])
-            rec.log(f"world/predictions/quad_{i + 1}", rr.LineStrips3D([predicted], radii=0.01,
-                                                                       colors=[[200, 200, 0]]))
         active = self.team.constraint_activity()
         for i, k in zip(*np.nonzero(active != self._active)):
             state = "on" if active[i, k] else "off"
@@ -193,6 +189,8 @@ class RerunRecorder:
         b["euler"].append(states.euler.copy())
         b["solve"].append(self.team.last_solve_times() * 1e3)
         b["distance"].append(np.linalg.norm(pos[self._i] - pos[self._j], axis=1))
+        b["predicted"].append(np.array([np.column_stack([p.values[1::PREDICTION_STRIDE] for p in a.predictions[:3]])
+                                        for a in self.team.agents]))
         b["clearance"].append(np.linalg.norm(pos[:, None, :] - self._centers[None], axis=2) - self._radii)
         if len(b["time"]) >= self.flush_every:
             self.flush()
@@ -213,6 +211,9 @@ class RerunRecorder:
             send(f"world/quad_{i + 1}", times,
                  rr.Transform3D.columns(translation=arr["position"][:, i], quaternion=arr["quat"][:, i]))
             send(f"world/trails/quad_{i + 1}", times, rr.Points3D.columns(positions=arr["position"][:, i]))
+            send(f"world/predictions/quad_{i + 1}", times,
+                 rr.LineStrips3D.columns(strips=list(arr["predicted"][:, i]), radii=np.full(steps, 0.01),
+                                         colors=np.tile([200, 200, 0], (steps, 1))))
             for k, axis in enumerate(AXES):
                 send(f"plots/input/{axis}/{q}", times, rr.Scalars.columns(scalars=arr["inputs"][:, i, k]))
                 send(f"plots/solve_time/{q}/{axis}", times, rr.Scalars.columns(scalars=arr["solve"][:, i, k]))

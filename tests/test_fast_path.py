@@ -114,3 +114,24 @@ def test_working_set_qp_equals_the_full_qp():
         assert cost(reduced) == pytest.approx(cost(full), rel=1e-6, abs=1e-8)
         r = G @ reduced
         assert np.all(r <= high + 1e-6) and np.all(r >= low - 1e-6)
+
+
+def test_distance_monitor_batch_equals_step_by_step():
+    from mjdmc.plant.scene import Obstacle, SceneConfig, build_scene
+    from mjdmc.sim.distances import DistanceMonitor
+
+    scene = build_scene(SceneConfig(starts=((0, 0, 0, 0), (3, 0, 0, 0), (0, 3, 0, 0)),
+                                    obstacles=(Obstacle((10.0, 10.0, 5.0), 2.0),)))
+    one, batch = DistanceMonitor(scene, 1.5), DistanceMonitor(scene, 1.5)
+    rng = np.random.default_rng(0)
+    for period in range(10):
+        times = period * 0.05 + 0.002 * np.arange(1, 26)
+        positions = rng.uniform(-3, 8, (25, 3, 3))
+        for t, p in zip(times, positions):
+            scene.data.qpos[scene.qpos_adr[:, None] + np.arange(3)] = p
+            one.update(t)
+        batch.update_batch(times, positions)
+    for key in ("min_pair_distance", "min_pair", "min_pair_time", "safety_violation_time", "min_obstacle_clearance",
+                "min_obstacle_pair", "min_obstacle_time"):
+        assert getattr(one, key) == getattr(batch, key), key
+    np.testing.assert_array_equal(one.pair_minimum, batch.pair_minimum)

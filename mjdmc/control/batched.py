@@ -186,15 +186,16 @@ class BatchedTeam(DistributedTeam):
         done = np.zeros(len(c), dtype=bool)
         diagonal = np.arange(c.shape[1])
         with np.errstate(divide="ignore", invalid="ignore"):
+            f0 = cost(x)
             for it in range(1, self.max_newton + 1):
                 iterations[~done] = it
                 to_up, to_low = up - x, x - lo
-                grad = _matvec(H, x) + c + mu * (1.0 / to_up - 1.0 / to_low)
+                inv_up, inv_low = 1.0 / to_up, 1.0 / to_low
+                grad = _matvec(H, x) + c + mu * (inv_up - inv_low)
                 hess = H.copy()
-                hess[:, diagonal, diagonal] += mu * (1.0 / to_up**2 + 1.0 / to_low**2)
+                hess[:, diagonal, diagonal] += mu * (inv_up * inv_up + inv_low * inv_low)
                 step = -_solve(hess, grad)
                 decrement = -np.sum(grad * step, axis=1)
-                f0 = cost(x)
                 done |= decrement <= 2 * tol * np.maximum(1.0, np.abs(f0))
                 if done.all():
                     break
@@ -203,11 +204,15 @@ class BatchedTeam(DistributedTeam):
                 limit_low = np.where(step < 0, to_low / -step, np.inf).min(axis=1)
                 t = np.minimum(1.0, _FRACTION_TO_BOUNDARY * np.minimum(limit_up, limit_low))
                 search = going.copy()
-                while search.any():
+                while True:
                     trial = cost(x + t[:, None] * step)
                     search &= (trial > f0 - 0.25 * t * decrement) & (t > 1e-12)
+                    if not search.any():
+                        break
                     t[search] *= 0.5
+                # the accepted trial's cost is the next iterate's: x + t step is computed the same way
                 x[going] += t[going, None] * step[going]
+                f0[going] = trial[going]
         moves[where] = x[:, 0]
         return iterations
 

@@ -67,7 +67,7 @@ class Actuation:
         if self.coriolis:
             nu = states.body_rates
             nu_dot = nu_dot + euler_to_body_dot(states.euler, states.euler_rates)
-            torque = nu_dot @ inertia.T + np.cross(nu, nu @ inertia.T)
+            torque = nu_dot @ inertia.T + _cross(nu, nu @ inertia.T)
         else:
             torque = nu_dot @ inertia.T
         thrust = self.quad.hover_thrust + u[:, 2]
@@ -75,3 +75,9 @@ class Actuation:
 
     def rotor_forces(self, axis_inputs: np.ndarray, states: AgentStates) -> MixResult:
         return self.mixer.mix(self.body_wrench(axis_inputs, states))
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise a x b of (N, 3) arrays (np.cross, without its axis handling overhead)."""
+    return np.column_stack([a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1], a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2],
+                            a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]])

@@ -15,7 +15,7 @@ from mjdmc.plant.scene import Scene
 
 
 class DistanceMonitor:
-    """Call `update(time)` after each `mj_step`."""
+    """Call `update(time)` after each `mj_step`, or `update_batch` with the samples of several."""
 
     def __init__(self, scene: Scene, safety_distance: float = 1.5):
         self._qpos = scene.data.qpos
@@ -40,21 +40,30 @@ class DistanceMonitor:
         return {f"Q{i + 1}{j + 1}": float(d) for i, j, d in zip(self._i, self._j, self.pair_minimum)}
 
     def update(self, time: float) -> None:
-        pos = self._qpos[self._pos]
+        """Take the sample of the current physics state at `time` [s]."""
+        self.update_batch(np.array([time]), self._qpos[self._pos][None])
+
+    def update_batch(self, times: np.ndarray, positions: np.ndarray) -> None:
+        """Take S samples at once: times (S,) [s], quad centres (S, N, 3) [m], in time order
+        (the same result as S calls of `update`)."""
         if len(self._i):
-            d = np.linalg.norm(pos[self._i] - pos[self._j], axis=1)
-            np.minimum(self.pair_minimum, d, out=self.pair_minimum)
-            k = int(np.argmin(d))
-            if d[k] < self.min_pair_distance:
-                self.min_pair_distance = float(d[k])
+            d = np.linalg.norm(positions[:, self._i] - positions[:, self._j], axis=2)  # (S, P)
+            np.minimum(self.pair_minimum, d.min(axis=0), out=self.pair_minimum)
+            closest = d.min(axis=1)
+            s = int(np.argmin(closest))  # first sample of the smallest distance
+            if closest[s] < self.min_pair_distance:
+                k = int(np.argmin(d[s]))
+                self.min_pair_distance = float(d[s, k])
                 self.min_pair = (int(self._i[k]) + 1, int(self._j[k]) + 1)
-                self.min_pair_time = time
-            if d[k] < self.safety_distance:
-                self.safety_violation_time += self._dt
+                self.min_pair_time = float(times[s])
+            self.safety_violation_time += self._dt * int(np.count_nonzero(closest < self.safety_distance))
         if len(self._radii):
-            clearance = np.linalg.norm(pos[:, None, :] - self._centers[None], axis=2) - self._radii
-            a, o = np.unravel_index(int(np.argmin(clearance)), clearance.shape)
-            if clearance[a, o] < self.min_obstacle_clearance:
-                self.min_obstacle_clearance = float(clearance[a, o])
+            clearance = np.linalg.norm(positions[:, :, None, :] - self._centers[None, None], axis=3) - self._radii
+            flat = clearance.reshape(len(times), -1)
+            closest = flat.min(axis=1)
+            s = int(np.argmin(closest))
+            if closest[s] < self.min_obstacle_clearance:
+                a, o = np.unravel_index(int(np.argmin(flat[s])), clearance.shape[1:])
+                self.min_obstacle_clearance = float(clearance[s, a, o])
                 self.min_obstacle_pair = (int(a) + 1, int(o) + 1)
-                self.min_obstacle_time = time
+                self.min_obstacle_time = float(times[s])

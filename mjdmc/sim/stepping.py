@@ -47,6 +47,9 @@ class Simulation:
         self.distances = DistanceMonitor(scene, safety_distance)
         self.saturated_rotor_commands = 0
         self._ctrl = scene.actuator_ids.reshape(-1)
+        self._pos = scene.qpos_adr[:, None] + np.arange(3)
+        self._samples = np.empty((self.substeps, scene.n_agents, 3))
+        self._times = np.empty(self.substeps)
 
     @property
     def time(self) -> float:
@@ -67,11 +70,15 @@ class Simulation:
         self.scene.data.ctrl[self._ctrl] = np.asarray(forces, dtype=float).reshape(-1)
 
     def advance(self) -> None:
-        """Integrate one control period."""
+        """Integrate one control period; the monitors see every physics step (distances are
+        computed for the whole period at once from the positions sampled after each step)."""
         model, data = self.scene.model, self.scene.data
-        for _ in range(self.substeps):
+        samples, times, pos = self._samples, self._times, self._pos
+        for k in range(self.substeps):
             mujoco.mj_step(model, data)
             self.contacts.update()
-            self.distances.update(data.time)
+            samples[k] = data.qpos[pos]
+            times[k] = data.time
+        self.distances.update_batch(times, samples)
         if not np.all(np.isfinite(data.qpos)):
             raise SimulationError(f"physics diverged at t = {data.time:.3f} s (non-finite qpos)")
