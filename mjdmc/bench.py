@@ -1,7 +1,8 @@
 """Benchmark harness (`mjdmc bench`, `tools/bench.py`): solver, controller and closed-loop speed.
 
-On the generated ring of N agents with avoidance on (`mjdmc.bench_scene`),
-at 240 Hz physics and at the scenarios' 500 Hz (2 ms), one process, one core:
+On the generated rings of N agents with avoidance on (`mjdmc.bench_scene`:
+"crowded", constraints active; "spread", none active), at 240 Hz physics
+and at the scenarios' 500 Hz (2 ms), one process, one core:
 
 (a) per-axis solve time: every axis problem of the closed loop with the
     default solver (median, p99); and the axis problems with an active output
@@ -25,6 +26,7 @@ import os
 import platform
 import statistics
 import time
+import warnings
 from dataclasses import dataclass, replace
 from pathlib import Path
 
@@ -32,7 +34,7 @@ import mujoco
 import numpy as np
 import qpsolvers
 
-from mjdmc.bench_scene import ring_scenario
+from mjdmc.bench_scene import SCENES, ring_scenario
 from mjdmc.control.optimizer import MoveOptimizer
 from mjdmc.errors import ConfigError
 from mjdmc.plant.scene import SceneConfig, build_scene
@@ -47,6 +49,7 @@ class BenchConfig:
 
     agents: tuple[int, ...] = (4, 16, 64)
     timesteps: tuple[float, ...] = (1 / 240, 0.002)
+    scenes: tuple[str, ...] = ("crowded", "spread")
     duration: float = 10.0
     repeats: int = 3
     solver_agents: int = 16  # team size whose constrained problems are replayed per solver
@@ -56,11 +59,14 @@ class BenchConfig:
             raise ConfigError(f"bench.agents: expected team sizes >= 3, got {self.agents}")
         if not self.duration > 0:
             raise ConfigError(f"bench.duration: expected a positive number of seconds, got {self.duration}")
+        if not self.scenes or any(s not in SCENES for s in self.scenes):
+            raise ConfigError(f"bench.scene: expected some of {sorted(SCENES)}, got {self.scenes}")
         if self.repeats < 1:
             raise ConfigError(f"bench.repeats: expected a positive integer, got {self.repeats}")
 
 
 QUICK = BenchConfig(agents=(4, 16, 64), timesteps=(1 / 240,), duration=2.0, repeats=1, solver_agents=4)
+SOLVER_SCENE = "crowded"  # the scene whose constrained problems are replayed per solver
 
 
 def machine() -> dict:
@@ -78,9 +84,9 @@ def _cpu_name() -> str:
     return platform.processor() or "unknown"
 
 
-def mujoco_only(n: int, timestep: float, duration: float) -> float:
+def mujoco_only(n: int, timestep: float, duration: float, scene: str = "crowded") -> float:
     """Wall time [s] of `mj_step` alone on the ring scene of n quads under hover thrust."""
-    scenario = ring_scenario(n, timestep, duration)
+    scenario = ring_scenario(n, timestep, duration, scene)
     scene = build_scene(SceneConfig(starts=scenario.starts, timestep=timestep))
     model, data = scene.model, scene.data
     hover = scene.quad.mass * scene.quad.gravity / 4
@@ -92,7 +98,7 @@ def mujoco_only(n: int, timestep: float, duration: float) -> float:
     return time.perf_counter() - tic
 
 
-def closed_loop(n: int, timestep: float, duration: float, record: bool = False):
+def closed_loop(n: int, timestep: float, duration: float, record: bool = False, scene: str = "crowded"):
     """One closed-loop run: (wall time of the loop [s], per-axis samples [s], per-agent step samples [s],
     metrics, recorded constrained problems)."""
     from mjdmc.run import simulate
@@ -107,10 +113,11 @@ def closed_loop(n: int, timestep: float, duration: float, record: bool = False):
             return original(self, error, lower, upper, rows_low, rows_high)
         MoveOptimizer.solve = recording
     try:
-        result = simulate(ring_scenario(n, timestep, duration))
+        result = simulate(ring_scenario(n, timestep, duration, scene))
     finally:
         MoveOptimizer.solve = original
     axis = result.trajectory["solve_time"]  # (T, N, 4)
+    result.metrics["constrained_share"] = float(result.trajectory["constraint_active"].any(axis=2).mean())
     return result.metrics["wall_time_s"], axis.reshape(-1), axis.sum(axis=2).reshape(-1), result.metrics, recorded
 
 
@@ -130,6 +137,8 @@ def replay(problems: list, solver: str, cfg) -> np.ndarray:
 
 def _stats(samples: np.ndarray) -> dict:
     us = np.asarray(samples) * 1e6
+    if us.size == 0:
+        return {"median_us": None, "p99_us": None, "count": 0}
     return {"median_us": float(np.median(us)), "p99_us": float(np.percentile(us, 99)), "count": int(us.size)}
 
 
@@ -139,28 +148,29 @@ def run_bench(config: BenchConfig = BenchConfig(), progress=print) -> dict:
     results = {"machine": machine(), "config": {"agents": list(config.agents), "timesteps": list(config.timesteps),
                                                 "duration_s": config.duration, "repeats": config.repeats},
                "loops": [], "solvers": {}}
-    for timestep in config.timesteps:
-        for n in config.agents:
-            walls, mj = [], []
-            for r in range(config.repeats):
-                record = r == 0 and n == config.solver_agents and timestep == config.timesteps[0]
-                wall, axis, agent, metrics, recorded = closed_loop(n, timestep, config.duration, record)
-                walls.append(wall)
-                mj.append(mujoco_only(n, timestep, config.duration))
-                if record:
-                    results["solvers"] = solver_table(recorded, n, timestep)
-            loop = statistics.median(walls)
-            bare = statistics.median(mj)
-            row = {"agents": n, "timestep_s": timestep, "physics_hz": round(1 / timestep),
-                   "closed_loop_wall_s": loop, "closed_loop_rtf": config.duration / loop,
-                   "mujoco_only_wall_s": bare, "mujoco_only_rtf": config.duration / bare, "cost_ratio": loop / bare,
-                   "axis_solve": _stats(axis), "agent_step": _stats(agent),
-                   "qp_failures": metrics["qp_failures"], "qp_inexact": metrics["qp_inexact"],
-                   "min_pair_distance_m": metrics["min_pair_distance_m"], "walls_s": walls, "mujoco_walls_s": mj}
-            results["loops"].append(row)
-            progress(f"N={n:3d} {row['physics_hz']:3d} Hz: closed loop {row['closed_loop_rtf']:7.1f}x real time, "
-                     f"MuJoCo alone {row['mujoco_only_rtf']:7.1f}x, ratio {row['cost_ratio']:5.2f}, "
-                     f"axis median {row['axis_solve']['median_us']:.1f} us")
+    for scene, timestep, n in [(s, t, n) for s in config.scenes for t in config.timesteps for n in config.agents]:
+        walls, mj = [], []
+        for r in range(config.repeats):
+            record = (r == 0 and n == config.solver_agents and timestep == config.timesteps[0]
+                      and scene == SOLVER_SCENE)
+            wall, axis, agent, metrics, recorded = closed_loop(n, timestep, config.duration, record, scene)
+            walls.append(wall)
+            mj.append(mujoco_only(n, timestep, config.duration, scene))
+            if record:
+                results["solvers"] = solver_table(recorded, n, timestep)
+        loop = statistics.median(walls)
+        bare = statistics.median(mj)
+        row = {"scene": scene, "agents": n, "timestep_s": timestep, "physics_hz": round(1 / timestep),
+               "constrained_share": metrics["constrained_share"],
+               "closed_loop_wall_s": loop, "closed_loop_rtf": config.duration / loop,
+               "mujoco_only_wall_s": bare, "mujoco_only_rtf": config.duration / bare, "cost_ratio": loop / bare,
+               "axis_solve": _stats(axis), "agent_step": _stats(agent),
+               "qp_failures": metrics["qp_failures"], "qp_inexact": metrics["qp_inexact"],
+               "min_pair_distance_m": metrics["min_pair_distance_m"], "walls_s": walls, "mujoco_walls_s": mj}
+        results["loops"].append(row)
+        progress(f"{scene:8s} N={n:3d} {row['physics_hz']:3d} Hz: closed loop {row['closed_loop_rtf']:7.1f}x real time, "
+                 f"MuJoCo alone {row['mujoco_only_rtf']:7.1f}x, ratio {row['cost_ratio']:5.2f}, "
+                 f"axis median {row['axis_solve']['median_us']:.1f} us")
     return results
 
 
@@ -171,11 +181,14 @@ def solver_table(problems: list, n: int, timestep: float) -> dict:
     cfg = DmcConfig()
     table = {"agents": n, "timestep_s": timestep, "problems": len(problems), "default": cfg.solver, "by_solver": {}}
     for solver in sorted(qpsolvers.available_solvers):
-        try:
-            times = replay(problems, solver, cfg)
-            table["by_solver"][solver] = _stats(times)
-        except Exception as err:  # a backend that cannot solve these problems is reported, not hidden
-            table["by_solver"][solver] = {"error": f"{type(err).__name__}: {err}".splitlines()[0][:200]}
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            try:
+                times = replay(problems, solver, cfg)
+                table["by_solver"][solver] = _stats(times)
+            except Exception as err:  # a backend that cannot solve these problems is reported, not hidden
+                table["by_solver"][solver] = {"error": f"{type(err).__name__}: {err}".splitlines()[0][:200]}
+        table["by_solver"][solver]["warnings"] = len(caught)
     return table
 
 
@@ -186,27 +199,32 @@ def markdown(results: dict, command: str) -> str:
              f"Machine: {m['processor']}, {m['cores']} cores (one used), {m['machine']}, Python {m['python']}, "
              f"MuJoCo {m['mujoco']}, NumPy {m['numpy']}. {results['config']['duration_s']:g} s simulated per run, "
              f"median of {results['config']['repeats']}.", "",
-             "| N | physics | closed loop [× real time] | MuJoCo alone [× real time] | cost ratio loop / MuJoCo | "
-             "axis solve median / p99 [µs] | agent step median / p99 [µs] | QP failures / inexact |",
-             "|---|---|---|---|---|---|---|---|"]
+             "| scene | N | physics | closed loop [× real time] | MuJoCo alone [× real time] | cost ratio loop / MuJoCo | "
+             "agent-steps constrained | axis solve median / p99 [µs] | agent step median / p99 [µs] | "
+             "QP failures / inexact |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
     for r in results["loops"]:
         a, s = r["axis_solve"], r["agent_step"]
-        lines.append(f"| {r['agents']} | {r['physics_hz']} Hz | {r['closed_loop_rtf']:.1f} | {r['mujoco_only_rtf']:.1f} "
-                     f"| {r['cost_ratio']:.2f} | {a['median_us']:.1f} / {a['p99_us']:.0f} | "
+        lines.append(f"| {r['scene']} | {r['agents']} | {r['physics_hz']} Hz | {r['closed_loop_rtf']:.1f} | "
+                     f"{r['mujoco_only_rtf']:.1f} | {r['cost_ratio']:.2f} | {100 * r['constrained_share']:.0f} % "
+                     f"| {a['median_us']:.1f} / {a['p99_us']:.0f} | "
                      f"{s['median_us']:.1f} / {s['p99_us']:.0f} | {r['qp_failures']} / {r['qp_inexact']} |")
     sv = results.get("solvers")
     if sv and sv.get("by_solver"):
-        lines += ["", f"Axis problems with an active output constraint, recorded in the N = {sv['agents']} "
-                      f"closed loop ({sv['problems']} problems) and replayed through `MoveOptimizer` with each "
-                      f"installed qpsolvers backend (default `{sv['default']}`: persistent ProxSuite QP):", "",
-                  "| solver | median [µs] | p99 [µs] | vs default (median) |", "|---|---|---|---|"]
+        lines += ["", f"Axis problems with an active output constraint, recorded in the {SOLVER_SCENE} "
+                      f"N = {sv['agents']} closed loop ({sv['problems']} problems) and replayed through `MoveOptimizer` with each "
+                      f"installed qpsolvers backend. The default `{sv['default']}` is our persistent ProxSuite "
+                      "QP behind the verified active-set guess and the working set (`mjdmc.control.qp_backend`); "
+                      "the others get every QP through `qpsolvers.solve_qp`. Warnings = solver warnings "
+                      "(inaccurate or iteration-limited solves).", "",
+                  "| solver | median [µs] | p99 [µs] | vs default (median) | warnings |", "|---|---|---|---|---|"]
         base = sv["by_solver"].get(sv["default"], {}).get("median_us")
         for name, st in sv["by_solver"].items():
-            if "error" in st:
-                lines.append(f"| {name} | failed: {st['error']} | | |")
+            if "error" in st or not st.get("count"):
+                lines.append(f"| {name} | failed: {st.get('error', 'no problems')} | | | |")
             else:
                 ratio = f"{st['median_us'] / base:.2f}×" if base else "—"
-                lines.append(f"| {name} | {st['median_us']:.0f} | {st['p99_us']:.0f} | {ratio} |")
+                lines.append(f"| {name} | {st['median_us']:.0f} | {st['p99_us']:.0f} | {ratio} | {st['warnings']} |")
     lines += ["", MARK_END]
     return "\n".join(lines)
 
@@ -223,7 +241,7 @@ def update_markdown(path: Path, section: str) -> None:
     path.write_text(text)
 
 
-def with_overrides(config: BenchConfig, agents=None, duration=None, repeats=None) -> BenchConfig:
+def with_overrides(config: BenchConfig, agents=None, duration=None, repeats=None, scenes=None) -> BenchConfig:
     changes = {k: v for k, v in (("agents", tuple(agents) if agents else None), ("duration", duration),
-                                 ("repeats", repeats)) if v is not None}
+                                 ("repeats", repeats), ("scenes", tuple(scenes) if scenes else None)) if v is not None}
     return replace(config, **changes)

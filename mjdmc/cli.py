@@ -39,6 +39,8 @@ def _parser() -> argparse.ArgumentParser:
     bench.add_argument("--quick", action="store_true", help="2 s runs, one repeat, 240 Hz only (under a minute)")
     bench.add_argument("--agents", type=int, nargs="+", metavar="N", help="team sizes (default 4 16 64)")
     bench.add_argument("--duration", type=float, help="simulated seconds per run (default 10)")
+    bench.add_argument("--scene", dest="scenes", nargs="+", choices=["crowded", "spread"],
+                       help="benchmark rings (default both; see mjdmc.bench_scene)")
     bench.add_argument("--repeats", type=int, help="runs per measurement, the median is reported (default 3)")
     bench.add_argument("--json", type=Path, default=Path("out") / "bench.json", help="results file")
     bench.add_argument("--markdown", type=Path, metavar="BENCHMARKS.md",
@@ -120,7 +122,8 @@ def _bench(args, argv) -> int:
 
     from mjdmc.bench import QUICK, BenchConfig, markdown, run_bench, update_markdown, with_overrides
 
-    config = with_overrides(QUICK if args.quick else BenchConfig(), args.agents, args.duration, args.repeats)
+    config = with_overrides(QUICK if args.quick else BenchConfig(), args.agents, args.duration, args.repeats,
+                            args.scenes)
     config.validate()
     results = run_bench(config)
     command = "mjdmc bench " + " ".join(argv if argv is not None else sys.argv[1:])[len("bench"):].strip()

@@ -135,3 +135,32 @@ def test_distance_monitor_batch_equals_step_by_step():
                 "min_obstacle_pair", "min_obstacle_time"):
         assert getattr(one, key) == getattr(batch, key), key
     np.testing.assert_array_equal(one.pair_minimum, batch.pair_minimum)
+
+
+def test_batched_barrier_equals_move_optimizer_on_constrained_problems():
+    from mjdmc.control.batched_barrier import solve_barrier_batch
+    from mjdmc.control.dmc_agent import DmcDesign
+    from mjdmc.control.dmc_config import DmcConfig
+    from mjdmc.control.optimizer import MoveOptimizer
+    from mjdmc.control.state_feedback import StateFeedback, design_feedback
+
+    design = DmcDesign.build(DmcConfig(), StateFeedback(design_feedback(2.0, 9.81)))
+    rng = np.random.default_rng(11)
+    model = design.axes[0]
+    n_p = model.n_p
+    P = 40
+    batch = [MoveOptimizer(model) for _ in range(P)]
+    single = [MoveOptimizer(model) for _ in range(P)]
+    error = rng.normal(0, 3, (P, n_p)).cumsum(axis=1) / 10
+    lower, upper = -rng.uniform(1, 12, P), rng.uniform(1, 12, P)
+    free = rng.normal(0, 1, (P, 1))
+    cap = rng.uniform(0.0, 2.0, (P, 1))  # an upper bound on the predicted output, some infeasible
+    high = np.broadcast_to(cap - free, (P, n_p)).copy()
+    low = np.full((P, n_p), -np.inf)
+    c = -error @ model.G
+    result = solve_barrier_batch(batch, c, lower, upper, low, high)
+    for p in range(P):
+        ref = single[p].solve(error[p], lower[p], upper[p], low[p], high[p])
+        assert result.status[p] == ref.status
+        assert result.moves[p] == pytest.approx(ref.moves[0], abs=1e-6)
+    assert {"optimal", "softened"} <= set(result.status)  # both kinds were exercised

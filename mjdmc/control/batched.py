@@ -14,16 +14,18 @@ has the same shape for every agent done once for the whole team:
   damped Newton iteration as `MoveOptimizer` (same start, fraction-to-boundary
   rule, Armijo backtracking and stopping test), for all of them at once.
 
-Problems with an active output constraint (avoidance) go one by one to the
-agent's own `MoveOptimizer` (Newton steps whose subproblems are ProxSuite
-QPs), as in the reference.  The agents' `DmcAgent` objects keep their state
+Problems with an active output constraint (avoidance) are solved together
+by `mjdmc.control.batched_barrier` (the same Newton iteration; its QP
+subproblems by verified active-set guesses, the rest by each agent's own
+ProxSuite backend) when n_u = 2, else one by one by the agent's own
+`MoveOptimizer`, as in the reference.  The agents' `DmcAgent` objects keep their state
 as views into the team's arrays, so logs, predictions and avoidance state
 read the same as with the reference.  Results agree with the reference to
 floating-point rounding (the order of sums differs; test).
 
 Computation time per axis (Table 6.2's quantity) is the team's shared work
 divided over the N x 4 axis problems, plus, for a constrained problem, its
-own solve time.  Only the barrier mode with mu > 0 is batched; the other
+share of the constrained batch (or its own solve time).  Only the barrier mode with mu > 0 is batched; the other
 modes use the reference path.
 """
 
@@ -34,10 +36,11 @@ import time
 import numpy as np
 
 from mjdmc.control.avoidance import team_bounds
+from mjdmc.control.batched_barrier import damped_update, solve_barrier_batch
 from mjdmc.control.dmc_agent import DmcAgent, output_rows
 from mjdmc.control.linear_model import AXES
 from mjdmc.control.network import Network
-from mjdmc.control.optimizer import _FRACTION_TO_BOUNDARY, _INTERIOR
+from mjdmc.control.optimizer import _INTERIOR
 from mjdmc.control.team import DistributedTeam
 from mjdmc.plant.state import AgentStates
 
@@ -78,6 +81,7 @@ class BatchedTeam(DistributedTeam):
             for k, p in enumerate(a.predictions):
                 p.values = self.values[i, k]
         self.in_neighbours = network.in_neighbours
+        self.n_u = cfg.control_horizon
         self.avoidances = [a.avoidance for a in agents] if agents[0].avoidance is not None else []
         self.desired = np.empty((n, 4))
 
@@ -145,6 +149,22 @@ class BatchedTeam(DistributedTeam):
                                   lower[plain], upper[plain], moves, plain)
         shared = (time.perf_counter() - tic) / (n * 4)
         own = np.zeros((n, 4))
+        if rows and self.n_u == 2:  # every constrained problem in one batch
+            t0 = time.perf_counter()
+            keys = list(rows)
+            i_, k_ = np.array(keys).T
+            result = solve_barrier_batch([self.agents[i].optimizers[k] for i, k in keys], c[i_, k_], lower[i_, k_],
+                                         upper[i_, k_], np.array([rows[key][0] for key in keys]),
+                                         np.array([rows[key][1] for key in keys]))
+            moves[i_, k_] = result.moves
+            for (i, k), status, its, qps in zip(keys, result.status, result.iterations, result.qp_calls):
+                log = self.agents[i].log
+                log.softened += status == "softened"
+                log.inexact += status == "inexact"
+                log.qp_calls += int(qps)
+                log.newton_iterations += int(its)
+            own[i_, k_] = (time.perf_counter() - t0) / len(keys)
+            rows = {}
         for (i, k), (low, high) in rows.items():
             t0 = time.perf_counter()
             solution = self.agents[i].optimizers[k].solve(error[i, k], lower[i, k], upper[i, k], low, high)
@@ -199,20 +219,7 @@ class BatchedTeam(DistributedTeam):
                 done |= decrement <= 2 * tol * np.maximum(1.0, np.abs(f0))
                 if done.all():
                     break
-                going = ~done
-                limit_up = np.where(step > 0, to_up / step, np.inf).min(axis=1)
-                limit_low = np.where(step < 0, to_low / -step, np.inf).min(axis=1)
-                t = np.minimum(1.0, _FRACTION_TO_BOUNDARY * np.minimum(limit_up, limit_low))
-                search = going.copy()
-                while True:
-                    trial = cost(x + t[:, None] * step)
-                    search &= (trial > f0 - 0.25 * t * decrement) & (t > 1e-12)
-                    if not search.any():
-                        break
-                    t[search] *= 0.5
-                # the accepted trial's cost is the next iterate's: x + t step is computed the same way
-                x[going] += t[going, None] * step[going]
-                f0[going] = trial[going]
+                damped_update(x, f0, step, to_up, to_low, decrement, ~done, cost)
         moves[where] = x[:, 0]
         return iterations
 

@@ -196,14 +196,17 @@ class MoveOptimizer:
             return 0.5 * z @ H @ z + c @ z - mu * np.sum(np.log(upper - z) + np.log(z - lower))
 
         iterations = 0
+        f0 = cost(x)
+        diagonal = np.diag_indices(n)
         for iterations in range(1, self.max_newton + 1):
             to_up, to_low = upper - x, x - lower
             grad = H @ x + c + mu * (1.0 / to_up - 1.0 / to_low)
-            hess = H + np.diag(mu * (1.0 / to_up**2 + 1.0 / to_low**2))
+            hess = H.copy()
+            hess[diagonal] += mu * (1.0 / to_up**2 + 1.0 / to_low**2)
             step = -np.linalg.solve(hess, grad)
             if rows is not None:
                 pred = G @ (x + step)
-                if np.any(pred > rows[1] + _FEASIBILITY) or np.any(pred < rows[0] - _FEASIBILITY):
+                if (pred > rows[1] + _FEASIBILITY).any() or (pred < rows[0] - _FEASIBILITY).any():
                     # the unconstrained Newton step leaves the output constraints: solve the QP
                     gx = G @ x
                     step = self._qp(hess, grad, (rows[0] - gx, rows[1] - gx))
@@ -211,7 +214,7 @@ class MoveOptimizer:
                         status = "inexact" if status == "optimal" else status
                         break
             decrement = -grad @ step
-            if decrement <= 2 * self.tolerance * max(1.0, abs(cost(x))):
+            if decrement <= 2 * self.tolerance * max(1.0, abs(f0)):
                 break
             t = 1.0
             up, down = step > 0, step < 0
@@ -219,8 +222,10 @@ class MoveOptimizer:
                 t = min(t, _FRACTION_TO_BOUNDARY * np.min(to_up[up] / step[up]))
             if down.any():
                 t = min(t, _FRACTION_TO_BOUNDARY * np.min(to_low[down] / -step[down]))
-            f0 = cost(x)
-            while cost(x + t * step) > f0 - 0.25 * t * decrement and t > 1e-12:
+            trial = cost(x + t * step)
+            while trial > f0 - 0.25 * t * decrement and t > 1e-12:
                 t *= 0.5
+                trial = cost(x + t * step)
             x = x + t * step
+            f0 = trial  # the cost of the new iterate (x + t step, computed the same way)
         return self._solution(x, status, iterations, relax)

@@ -24,6 +24,10 @@ a row is inactive.
   by the solution are added until none is (at most `MAX_ROUNDS` rounds,
   else the full problem).  A solution of the reduced problem that satisfies
   every row is the solution of the full one (its feasible set is a subset).
+  Before any of this, when the QP has rows only (the barrier's Newton
+  steps), the active rows are guessed and the guess verified by the KKT
+  conditions (`mjdmc.control.active_set`): a right guess is the exact
+  solution without a solver call.
 * `QpsolversBackend` (any other installed qpsolvers backend by name): a
   fresh `qpsolvers.solve_qp` call with the finite rows only.
 """
@@ -33,6 +37,7 @@ from __future__ import annotations
 import numpy as np
 import qpsolvers
 
+from mjdmc.control.active_set import verified_solution
 from mjdmc.errors import ConfigError
 
 BIG = 1e20  # ProxSuite's stand-in for an infinite bound
@@ -75,9 +80,10 @@ class ProxqpBackend:
         self.working_set = working_set
         self._qp = None
         self._sized: dict[int, object] = {}  # working-set QPs by row capacity
-        self._last_active = np.zeros(0, dtype=int)
+        self._active: list[tuple[int, int]] = []  # rows at a bound at the last solve: (row, +1 upper / -1 lower)
         self.failures = 0
         self.rounds = 0
+        self.verified = 0  # solves answered by a verified active-set guess
 
     def _new_qp(self, m: int | None = None):
         proxqp = self._proxqp
@@ -97,6 +103,12 @@ class ProxqpBackend:
 
     def solve(self, H, g, l, u, lb=None, ub=None) -> np.ndarray | None:
         if self.working_set:
+            if lb is None and ub is None:  # rows only: a verified active-set guess needs no solver
+                verified = verified_solution(H, g, self.C, l, u, self._active)
+                if verified is not None:
+                    self.verified += 1
+                    x, self._active = verified
+                    return x
             x = self._solve_working_set(H, g, l, u, lb, ub)
             if x is not None:
                 return x
@@ -112,7 +124,7 @@ class ProxqpBackend:
         if lb is not None:
             start = np.clip(start, lb, ub)
         in_work = np.zeros(self._m, dtype=bool)
-        in_work[self._last_active] = True
+        in_work[[row for row, _ in self._active]] = True
         in_work = in_work[rows]
         violation = _violation(C @ start, lo, hi)
         violation[in_work] = -1.0
@@ -120,15 +132,19 @@ class ProxqpBackend:
         tolerance = ROW_TOLERANCE * (1 + np.minimum(np.abs(lo), np.abs(hi)))
         for _ in range(MAX_ROUNDS):
             self.rounds += 1
-            x = self._solve_rows(H, g, C[in_work], lo[in_work], hi[in_work], lb, ub)
-            if x is None:
+            solved = self._solve_rows(H, g, C[in_work], lo[in_work], hi[in_work], lb, ub)
+            if solved is None:
                 return None
+            x, duals = solved
             r = C @ x
             violation = _violation(r, lo, hi)
             bad = violation > tolerance
             if not bad.any():
-                tight = in_work & ((np.abs(r - hi) <= 1e-6 * (1 + np.abs(r))) | (np.abs(r - lo) <= 1e-6 * (1 + np.abs(r))))
-                self._last_active = rows[tight]
+                # the rows with the largest multipliers (at most n) are the next solve's first guess
+                work_rows = rows[in_work]
+                strongest = np.argsort(-np.abs(duals))[:self._n]
+                self._active = [(int(work_rows[k]), 1 if duals[k] > 0 else -1) for k in strongest
+                                if abs(duals[k]) > 1e-9 * (1 + np.abs(duals).max())]
                 return x
             new = bad & ~in_work
             if not new.any():  # violated rows are in the working set: the solver's tolerance; full QP decides
@@ -137,9 +153,10 @@ class ProxqpBackend:
             in_work[np.argsort(-violation)[:min(ADD_PER_ROUND, int(new.sum()))]] = True
         return None
 
-    def _solve_rows(self, H, g, C, l, u, lb, ub) -> np.ndarray | None:
+    def _solve_rows(self, H, g, C, l, u, lb, ub) -> tuple[np.ndarray, np.ndarray] | None:
         """min 1/2 x'Hx + g'x s.t. l <= C x <= u, box: a persistent QP per row capacity (multiples of 4,
-        padded with copies of the first row whose bounds are +-BIG)."""
+        padded with copies of the first row whose bounds are +-BIG).  Returns (x, the rows' multipliers:
+        > 0 at the upper bound, < 0 at the lower)."""
         m = len(C)
         cap = -(-m // 4) * 4
         pad = cap - m
@@ -158,7 +175,7 @@ class ProxqpBackend:
         if qp.results.info.status != self._proxqp.QPSolverOutput.PROXQP_SOLVED:
             del self._sized[cap]
             return None
-        return qp.results.x.copy()
+        return qp.results.x.copy(), qp.results.z[:m].copy()
 
     def _solve_full(self, H, g, l, u, lb=None, ub=None) -> np.ndarray | None:
         l = np.where(np.isfinite(l), l, -BIG)
