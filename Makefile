@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 export MUJOCO_GL ?= disable
 
-.PHONY: demo test test-slow clean
+.PHONY: demo test test-slow reproduce bench bench-quick clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -14,7 +14,19 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 demo: $(STAMP)
-	$(BIN)/mjdmc run scenarios/thesis/case2.toml --out out/case2 --rerun out/case2.rrd
+	$(BIN)/mjdmc run scenarios/thesis/case2.toml --out out/case2 --rerun out/case2.rrd --plots
+
+# every thesis scenario; regenerates docs/reproduction.md (+ figures, metrics)
+reproduce: $(STAMP)
+	$(BIN)/mjdmc reproduce --out out/reproduction --jobs 2 --doc docs/reproduction.md
+
+# the committed speed table: BENCHMARKS.md and BENCHMARKS.json (installs the other QP solvers to compare)
+bench: $(STAMP)
+	$(BIN)/python -m pip install --quiet -e '.[test,solvers,profile]'
+	$(BIN)/mjdmc bench --json BENCHMARKS.json --markdown BENCHMARKS.md
+
+bench-quick: $(STAMP)
+	$(BIN)/mjdmc bench --quick
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q

@@ -6,9 +6,9 @@ and at the scenarios' 500 Hz (2 ms), one process, one core:
 
 (a) per-axis solve time: every axis problem of the closed loop with the
     default solver (median, p99); and the axis problems with an active output
-    constraint (the only ones that reach a QP solver) recorded in the
-    closed loop and replayed through `MoveOptimizer` with every installed
-    qpsolvers backend, in the same run;
+    constraint (the only ones that can reach a QP solver), recorded in a run
+    of the same scene with the per-agent engine and replayed through
+    `MoveOptimizer` with every installed qpsolvers backend, in the same run;
 (b) per-agent control step time (all four axes, avoidance included);
 (c) the closed loop's real-time factor (simulated / wall time of `fly`:
     observe, control, mix, physics with the contact and distance monitors);
@@ -52,7 +52,7 @@ class BenchConfig:
     scenes: tuple[str, ...] = ("crowded", "spread")
     duration: float = 10.0
     repeats: int = 3
-    solver_agents: int = 16  # team size whose constrained problems are replayed per solver
+    solver_agents: int = 16  # team size whose constrained problems are replayed per solver (else the first)
 
     def validate(self) -> None:
         if not self.agents or any(n < 3 for n in self.agents):
@@ -98,27 +98,37 @@ def mujoco_only(n: int, timestep: float, duration: float, scene: str = "crowded"
     return time.perf_counter() - tic
 
 
-def closed_loop(n: int, timestep: float, duration: float, record: bool = False, scene: str = "crowded"):
+def closed_loop(n: int, timestep: float, duration: float, scene: str = "crowded"):
     """One closed-loop run: (wall time of the loop [s], per-axis samples [s], per-agent step samples [s],
-    metrics, recorded constrained problems)."""
+    metrics)."""
+    from mjdmc.run import simulate
+
+    result = simulate(ring_scenario(n, timestep, duration, scene))
+    axis = result.trajectory["solve_time"]  # (T, N, 4)
+    result.metrics["constrained_share"] = float(result.trajectory["constraint_active"].any(axis=2).mean())
+    return result.metrics["wall_time_s"], axis.reshape(-1), axis.sum(axis=2).reshape(-1), result.metrics
+
+
+def record_constrained(n: int, timestep: float, duration: float, scene: str = "crowded") -> list:
+    """The axis problems with an active output constraint of one run, in order, as each agent's
+    `MoveOptimizer` sees them (the run uses the per-agent engine, where every problem is one call)."""
     from mjdmc.run import simulate
 
     recorded = []
     original = MoveOptimizer.solve
-    if record:
-        def recording(self, error, lower, upper, rows_low=None, rows_high=None):
-            recorded.append((id(self), self.model, error.copy(), lower, upper,
-                             None if rows_low is None else rows_low.copy(),
-                             None if rows_high is None else rows_high.copy()))
-            return original(self, error, lower, upper, rows_low, rows_high)
-        MoveOptimizer.solve = recording
+
+    def recording(self, error, lower, upper, rows_low=None, rows_high=None):
+        if rows_low is not None and (np.isfinite(rows_low).any() or np.isfinite(rows_high).any()):
+            recorded.append((id(self), self.model, error.copy(), lower, upper, rows_low.copy(), rows_high.copy()))
+        return original(self, error, lower, upper, rows_low, rows_high)
+
+    scenario = ring_scenario(n, timestep, duration, scene)
+    MoveOptimizer.solve = recording
     try:
-        result = simulate(ring_scenario(n, timestep, duration, scene))
+        simulate(replace(scenario, control=replace(scenario.control, engine="per_agent")))
     finally:
         MoveOptimizer.solve = original
-    axis = result.trajectory["solve_time"]  # (T, N, 4)
-    result.metrics["constrained_share"] = float(result.trajectory["constraint_active"].any(axis=2).mean())
-    return result.metrics["wall_time_s"], axis.reshape(-1), axis.sum(axis=2).reshape(-1), result.metrics, recorded
+    return recorded
 
 
 def replay(problems: list, solver: str, cfg) -> np.ndarray:
@@ -148,16 +158,18 @@ def run_bench(config: BenchConfig = BenchConfig(), progress=print) -> dict:
     results = {"machine": machine(), "config": {"agents": list(config.agents), "timesteps": list(config.timesteps),
                                                 "duration_s": config.duration, "repeats": config.repeats},
                "loops": [], "solvers": {}}
+    solver_agents = config.solver_agents if config.solver_agents in config.agents else config.agents[0]
     for scene, timestep, n in [(s, t, n) for s in config.scenes for t in config.timesteps for n in config.agents]:
         walls, mj = [], []
         for r in range(config.repeats):
-            record = (r == 0 and n == config.solver_agents and timestep == config.timesteps[0]
+            record = (r == 0 and n == solver_agents and timestep == config.timesteps[0]
                       and scene == SOLVER_SCENE)
-            wall, axis, agent, metrics, recorded = closed_loop(n, timestep, config.duration, record, scene)
+            wall, axis, agent, metrics = closed_loop(n, timestep, config.duration, scene)
             walls.append(wall)
             mj.append(mujoco_only(n, timestep, config.duration, scene))
             if record:
-                results["solvers"] = solver_table(recorded, n, timestep)
+                problems = record_constrained(n, timestep, config.duration, scene)
+                results["solvers"] = solver_table(problems, n, timestep)
         loop = statistics.median(walls)
         bare = statistics.median(mj)
         row = {"scene": scene, "agents": n, "timestep_s": timestep, "physics_hz": round(1 / timestep),

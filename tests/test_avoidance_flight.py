@@ -55,7 +55,7 @@ def test_case1_with_the_thesis_parameters():
 @pytest.mark.slow
 @pytest.mark.xfail(strict=True, reason="holding x-y at the current position needs an instant stop: the infeasible "
                                        "constraints drive the commands to their limits, the tilt leaves the linear "
-                                       "model, a quad flips and Q2-Q4 pass 0.41 m apart (docs/avoidance.md)")
+                                       "model, a quad flips and pairs pass inside 2 r_s (docs/avoidance.md)")
 def test_case3_with_the_thesis_parameters():
     assert_safe(fly("case3"))
 

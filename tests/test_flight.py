@@ -94,3 +94,16 @@ def test_coriolis_compensation_keeps_euler_rates_constant(make_sim, open_loop, c
         assert drift < 0.02
     else:
         assert drift > 0.05
+
+
+def test_unstable_physics_stops_the_run_with_a_clear_error():
+    import pytest
+
+    from mjdmc.errors import SimulationError
+    from mjdmc.plant.scene import SceneConfig, build_scene
+    from mjdmc.sim.stepping import Simulation
+
+    sim = Simulation(build_scene(SceneConfig(starts=((0.0, 0.0, 0.0, 0.0),))))
+    sim.scene.data.qvel[:] = 1e30  # MuJoCo flags the accelerations and resets the state
+    with pytest.raises(SimulationError, match="physics unstable .*mjWARN_BADQVEL"):
+        sim.advance()

@@ -21,6 +21,10 @@ from mjdmc.sim.contacts import ContactMonitor
 from mjdmc.sim.distances import DistanceMonitor
 
 
+_INSTABILITY = {name: int(getattr(mujoco.mjtWarning, name)) for name in
+                ("mjWARN_BADQPOS", "mjWARN_BADQVEL", "mjWARN_BADQACC")}
+
+
 def substeps_per_period(control_period: float, timestep: float) -> int:
     """Number of physics steps in one control period; it must be whole."""
     if not control_period > 0:
@@ -74,6 +78,7 @@ class Simulation:
         computed for the whole period at once from the positions sampled after each step)."""
         model, data = self.scene.model, self.scene.data
         samples, times, pos = self._samples, self._times, self._pos
+        start = data.time
         for k in range(self.substeps):
             mujoco.mj_step(model, data)
             self.contacts.update()
@@ -82,3 +87,8 @@ class Simulation:
         self.distances.update_batch(times, samples)
         if not np.all(np.isfinite(data.qpos)):
             raise SimulationError(f"physics diverged at t = {data.time:.3f} s (non-finite qpos)")
+        bad = [name for name, k in _INSTABILITY.items() if data.warning[k].number]
+        if bad:
+            # MuJoCo resets the state after such a step: the run cannot go on honestly
+            raise SimulationError(f"physics unstable in the control period from t = {start:.3f} s: MuJoCo reported "
+                                  f"non-finite or huge values ({', '.join(bad)}) and reset the state")

@@ -1,0 +1,39 @@
+"""`mjdmc bench`: the harness runs and writes its JSON and Markdown (speed itself is not asserted here)."""
+
+import json
+
+from mjdmc.bench import MARK_BEGIN, MARK_END
+from mjdmc.bench_scene import SCENES, ring_adjacency, ring_scenario
+from mjdmc.cli import main
+
+
+def test_bench_writes_json_and_replaces_the_markdown_section(tmp_path, capsys):
+    md = tmp_path / "BENCHMARKS.md"
+    md.write_text(f"# Benchmarks\n\nintro\n\n{MARK_BEGIN}\nold table\n{MARK_END}\n\nafter\n")
+    out = tmp_path / "bench.json"
+    assert main(["bench", "--quick", "--agents", "4", "--duration", "0.3", "--json", str(out),
+                 "--markdown", str(md)]) == 0
+    results = json.loads(out.read_text())
+    assert {row["scene"] for row in results["loops"]} == set(SCENES)
+    for row in results["loops"]:
+        assert row["agents"] == 4 and row["physics_hz"] == 240
+        assert row["closed_loop_rtf"] > 0 and row["mujoco_only_rtf"] > 0
+        assert row["cost_ratio"] == row["closed_loop_wall_s"] / row["mujoco_only_wall_s"]
+        assert row["axis_solve"]["count"] == 6 * 4 * 4  # 0.3 s / 0.05 s control steps x agents x axes
+    assert "proxqp" in results["solvers"]["by_solver"]
+    text = md.read_text()
+    assert "old table" not in text and text.startswith("# Benchmarks\n\nintro") and text.endswith("after\n")
+    assert "| crowded | 4 | 240 Hz |" in text and "mjdmc bench --quick" in text
+
+
+def test_bench_rejects_bad_input(capsys):
+    assert main(["bench", "--agents", "2", "--duration", "1"]) == 2
+    assert "bench.agents: expected team sizes >= 3" in capsys.readouterr().err
+
+
+def test_ring_scene_is_the_documented_ring():
+    a = ring_adjacency(5)
+    assert a.sum(axis=1).tolist() == [2] * 5 and a[0, 4] == a[0, 1] == 1
+    s = ring_scenario(8, 1 / 240, 2.0, "crowded")
+    assert s.timestep == 1 / 240 and s.duration == 2.0 and len(s.starts) == 8
+    assert s.avoidance.case == 2 and s.avoidance.directions[:4] == ("x", "z", "y", "z")
