@@ -100,8 +100,18 @@ def _run(args) -> int:
         print(summary_table(result.metrics))
         print(f"wrote {out}/metrics.json, {out}/timeseries.npz, {out}/scenario.json"
               + (", figures *.png" if args.plots else "")
-              + (f" and {args.rerun} (open with: rerun {args.rerun})" if args.rerun else ""))
+              + (f" and {args.rerun} (open with: {_rerun_viewer()} {args.rerun})" if args.rerun else ""))
     return 0
+
+
+def _rerun_viewer() -> str:
+    """How to call the Rerun viewer installed with rerun-sdk: `rerun` if on PATH, else its full path."""
+    import shutil
+
+    if shutil.which("rerun"):
+        return "rerun"
+    beside = Path(sys.executable).parent / "rerun"
+    return str(beside) if beside.exists() else "rerun"
 
 
 def _reproduce(args) -> int:

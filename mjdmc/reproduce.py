@@ -155,6 +155,10 @@ def _f(v, digits: int = 2) -> str:
     return "—" if v is None else f"{v:.{digits}f}"
 
 
+def _flipped(m: dict) -> str:
+    return ", ".join(f"Q{i}" for i in m.get("flipped_agents", [])) or "—"
+
+
 def _verdict_consensus(ours: float | None, theirs: float | None) -> str:
     if theirs is None:
         return ""
@@ -181,7 +185,8 @@ def report(results: dict[str, dict], header: str, figure_dir: str, figures: tupl
     lines = ["# Reproduction of the thesis in MuJoCo", "", header, "",
              "Every scenario of `scenarios/thesis/` is flown in MuJoCo (2 ms physics, control every 0.05 s). "
              "Distances are measured at the physics rate on MuJoCo's body positions; contacts are physics steps "
-             "with a MuJoCo contact quad–quad / quad–obstacle; consensus time = formation error ≤ "
+             "with a MuJoCo contact quad–quad / quad–obstacle; flipped = agents whose roll or pitch passed ±π/2; "
+             "consensus time = formation error ≤ "
              "0.05 m from then on. Thesis values are from Table 6.2 and the text of Chapter 6 (— where it "
              "gives none).", ""]
     failed = {n: m["error"] for n, m in results.items() if "error" in m}
@@ -200,8 +205,8 @@ def report(results: dict[str, dict], header: str, figure_dir: str, figures: tupl
                      f"{m['qp_failures']} / {m['qp_inexact']} | {m['wall_time_s']:.1f} ({m['realtime_factor']:.0f}×) |")
     lines += ["", "## Safety: distances, contacts, angles", "",
               "| scenario | min pair [m] (pair, t [s]) | thesis | min obstacle clearance [m] | thesis | "
-              "< 2 r_s [s] | contacts q–q / q–o | max roll [rad] | thesis | max pitch [rad] | thesis | outcome | "
-              "thesis' words |", "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+              "< 2 r_s [s] | contacts q–q / q–o | max roll [rad] | thesis | max pitch [rad] | thesis | flipped | "
+              "outcome | thesis' words |", "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for name, m in ok.items():
         ref = THESIS.get(name, ThesisValues())
         pair = f"Q{''.join(map(str, m['min_pair']))}" if m["min_pair"] else "—"
@@ -210,7 +215,7 @@ def report(results: dict[str, dict], header: str, figure_dir: str, figures: tupl
             f"{_f(ref.min_pair_m, 3)} | {_f(m['min_obstacle_clearance_m'], 3)} | {_f(ref.min_obstacle_m, 3)} | "
             f"{m['safety_violation_s']:.2f} | {m['quad_contacts']} / {m['obstacle_contacts']} | "
             f"{m['max_abs_roll_rad']:.3f} | {_f(ref.max_roll, 4)} | {m['max_abs_pitch_rad']:.3f} | "
-            f"{_f(ref.max_pitch, 4)} | {_verdict_safety(m, ref.safe)} | {ref.note} |")
+            f"{_f(ref.max_pitch, 4)} | {_flipped(m)} | {_verdict_safety(m, ref.safe)} | {ref.note} |")
     lines += ["", "## Why results differ", ""] + [f"- {text}" for text in causes(ok)]
     lines += ["", "## Figures", "",
               "Trajectories (circle: start, star: final position, red: closer than 2 r_s to another agent, "

@@ -164,3 +164,4 @@ def test_batched_barrier_equals_move_optimizer_on_constrained_problems():
         assert result.status[p] == ref.status
         assert result.moves[p] == pytest.approx(ref.moves[0], abs=1e-6)
     assert {"optimal", "softened"} <= set(result.status)  # both kinds were exercised
+

@@ -50,6 +50,12 @@ def solve_time_stats(agents) -> dict[str, dict[str, float]]:
     return stats
 
 
+def flipped_agents(euler: np.ndarray) -> list[int]:
+    """1-based agents whose roll or pitch exceeded pi/2 in magnitude at some control sample
+    (the body turned upside down; euler (T, N, 3) [rad], Z-Y-X)."""
+    return [int(i) + 1 for i in np.flatnonzero((np.abs(euler[:, :, :2]) > np.pi / 2).any(axis=(0, 2)))]
+
+
 def summarise(name: str, traj: dict, sim, team, wall_time: float,
               tolerance: float = DEFAULT_CONSENSUS_TOLERANCE) -> dict:
     """The metrics of one run (positions from MuJoCo's state, distances at physics rate)."""
@@ -73,6 +79,7 @@ def summarise(name: str, traj: dict, sim, team, wall_time: float,
         "obstacle_contacts": sim.contacts.counts.obstacle_steps,
         "max_abs_roll_rad": float(np.max(np.abs(euler[:, :, 0]))),
         "max_abs_pitch_rad": float(np.max(np.abs(euler[:, :, 1]))),
+        "flipped_agents": flipped_agents(euler),
         "final_formation_error_m": float(error[-1]),
         "final_yaw_rad": euler[-1, :, 2].tolist(),
         "max_abs_input": {a: float(np.max(np.abs(inputs[:, :, k]))) for k, a in enumerate(AXES)},
