@@ -120,3 +120,8 @@ def test_run_writes_metrics_timeseries_and_resolved_scenario(tmp_path):
     ts = np.load(out / "timeseries.npz")
     assert ts["position"].shape == (60, 4, 3) and ts["inputs"].shape == (60, 4, 4)
     assert "min_pair_distance_m" in proc.stdout  # the summary table
+
+
+def test_unknown_engine_is_rejected(capsys):
+    assert main(["run", str(THESIS / "case2.toml"), "--set", "control.engine=fast", "--duration", "0.1", "--quiet"]) == 2
+    assert "control.engine: expected one of ('batched', 'per_agent'), got 'fast'" in capsys.readouterr().err
