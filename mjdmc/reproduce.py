@@ -32,6 +32,8 @@ ROOT = Path(__file__).resolve().parents[1]
 THESIS_DIR = ROOT / "scenarios" / "thesis"
 CONSENSUS_MATCH = 0.10  # relative difference [-] within which a consensus time counts as reproduced
 DOC_FIGURES = ("trajectories_2d", "distances")
+PERTURBED_RUNS = 2  # runs per scenario with jittered starts (seeds 1, 2, ...)
+START_JITTER = 0.001  # [m] standard deviation of their x-y start offsets
 
 
 @dataclass(frozen=True)
@@ -90,25 +92,38 @@ def scenario_files(only: list[str] | None = None) -> list[Path]:
     return files
 
 
-def _fly(job: tuple[Path, Path, float | None]) -> dict:
-    """Worker: fly one scenario file, write its outputs and figures, return its metrics (or the error)."""
+def _fly(job: tuple[Path, Path, float | None, int, float]) -> dict:
+    """Worker: fly one scenario file (seed 0: as written, writing its outputs and figures; seed > 0:
+    with the start jitter, metrics only); return its metrics (or the error)."""
     from mjdmc.run import load_scenario, simulate, write_outputs
 
-    path, runs, duration = job
+    path, runs, duration, seed, jitter = job
     overrides = [] if duration is None else [f"duration={duration!r}"]
+    if seed:
+        overrides += [f"seed={seed}", f"start_jitter={jitter!r}"]
     try:
         result = simulate(load_scenario(path, overrides))
-        write_outputs(runs / path.stem, result, plots=True)
+        if not seed:
+            write_outputs(runs / path.stem, result, plots=True)
         return result.metrics
     except MjdmcError as err:
-        return {"scenario": path.stem, "error": str(err)}
+        return {"scenario": path.stem, "seed": seed, "error": str(err)}
 
 
 def reproduce(out: Path, jobs: int = 2, only: list[str] | None = None, duration: float | None = None,
-              doc: Path | None = None) -> dict[str, dict]:
-    """Fly the thesis scenarios in `jobs` processes, write `out/REPORT.md` (and `doc`); returns the metrics."""
+              doc: Path | None = None, perturbed: int = PERTURBED_RUNS, jitter: float = START_JITTER
+              ) -> dict[str, dict]:
+    """Fly the thesis scenarios in `jobs` processes, write `out/REPORT.md` (and `doc`); returns the metrics.
+
+    Besides each scenario as written, `perturbed` runs with seeds 1.. and every start moved by a
+    random x-y offset of standard deviation `jitter` [m] measure how robust its outcome is
+    (under `results[name]["perturbed"]`)."""
     if jobs < 1:
         raise ConfigError(f"--jobs: expected a positive integer, got {jobs}")
+    if perturbed < 0:
+        raise ConfigError(f"--perturbed: expected an integer >= 0, got {perturbed}")
+    if not jitter > 0:
+        raise ConfigError(f"--jitter: expected a positive number of metres, got {jitter}")
     if duration is not None and not duration > 0:
         raise ConfigError(f"--duration: expected a positive number of seconds, got {duration}")
     files = scenario_files(only)
@@ -116,10 +131,17 @@ def reproduce(out: Path, jobs: int = 2, only: list[str] | None = None, duration:
     with atomic_output_dir(out) as tmp:
         runs = tmp / "runs"
         runs.mkdir()
-        with ProcessPoolExecutor(min(jobs, len(files))) as pool:
-            metrics = list(pool.map(_fly, [(f, runs, duration) for f in files]))
-        results = {m["scenario"]: m for m in metrics}
-        header = _header(jobs, time.perf_counter() - wall, duration, only)
+        tasks = [(f, runs, duration, seed, jitter) for f in files for seed in range(perturbed + 1)]
+        with ProcessPoolExecutor(min(jobs, len(tasks))) as pool:
+            metrics = list(pool.map(_fly, tasks))
+        results = {}
+        for (f, _, _, seed, _), m in zip(tasks, metrics):
+            if seed == 0:
+                results[f.stem] = dict(m, perturbed=[])
+        for (f, _, _, seed, _), m in zip(tasks, metrics):
+            if seed:
+                results[f.stem]["perturbed"].append(m)
+        header = _header(jobs, time.perf_counter() - wall, duration, only, perturbed, jitter)
         (tmp / "metrics.json").write_text(json.dumps(results, indent=2) + "\n")
         (tmp / "REPORT.md").write_text(report(results, header, figure_dir="runs"))
     if doc is not None:
@@ -141,9 +163,12 @@ def write_doc(doc: Path, out: Path, results: dict[str, dict], header: str) -> No
     doc.write_text(report(results, header, figure_dir=doc.stem, figures=DOC_FIGURES))
 
 
-def _header(jobs: int, wall: float, duration: float | None, only: list[str] | None) -> str:
+def _header(jobs: int, wall: float, duration: float | None, only: list[str] | None, perturbed: int,
+            jitter: float) -> str:
     command = "mjdmc reproduce" + (f" --only {' '.join(only)}" if only else "") + \
-        (f" --duration {duration:g}" if duration else "") + f" --jobs {jobs}"
+        (f" --duration {duration:g}" if duration else "") + f" --jobs {jobs}" + \
+        (f" --perturbed {perturbed}" if perturbed != PERTURBED_RUNS else "") + \
+        (f" --jitter {jitter:g}" if jitter != START_JITTER else "")
     from mjdmc.bench import machine
 
     m = machine()
@@ -153,6 +178,25 @@ def _header(jobs: int, wall: float, duration: float | None, only: list[str] | No
 
 def _f(v, digits: int = 2) -> str:
     return "—" if v is None else f"{v:.{digits}f}"
+
+
+def _jitter(results: dict[str, dict]) -> float:
+    """The start jitter [m] the perturbed runs used."""
+    return next((r["start_jitter_m"] for m in results.values() for r in m.get("perturbed", [])
+                 if "start_jitter_m" in r), START_JITTER)
+
+
+def _robustness(m: dict) -> str:
+    runs = [r for r in m.get("perturbed", []) if "error" not in r]
+    failed = len(m.get("perturbed", [])) - len(runs)
+    if not m.get("perturbed"):
+        return "—"
+    return f"{sum(_safe(r) for r in runs)} / {len(runs)}" + (f" ({failed} failed)" if failed else "")
+
+
+def _perturbed_pairs(m: dict) -> str:
+    values = [r["min_pair_distance_m"] for r in m.get("perturbed", []) if "error" not in r and r["min_pair_distance_m"]]
+    return ", ".join(f"{v:.2f}" for v in values) or "—"
 
 
 def _flipped(m: dict) -> str:
@@ -186,6 +230,8 @@ def report(results: dict[str, dict], header: str, figure_dir: str, figures: tupl
              "Every scenario of `scenarios/thesis/` is flown in MuJoCo (2 ms physics, control every 0.05 s). "
              "Distances are measured at the physics rate on MuJoCo's body positions; contacts are physics steps "
              "with a MuJoCo contact quad–quad / quad–obstacle; flipped = agents whose roll or pitch passed ±π/2; "
+             "jittered starts = the same scenario flown again with every start moved by a random x-y offset "
+             f"(standard deviation {_jitter(ok) * 1e3:g} mm, seeds 1, 2, …), to show how robust an outcome is; "
              "consensus time = formation error ≤ "
              "0.05 m from then on. Thesis values are from Table 6.2 and the text of Chapter 6 (— where it "
              "gives none).", ""]
@@ -206,7 +252,8 @@ def report(results: dict[str, dict], header: str, figure_dir: str, figures: tupl
     lines += ["", "## Safety: distances, contacts, angles", "",
               "| scenario | min pair [m] (pair, t [s]) | thesis | min obstacle clearance [m] | thesis | "
               "< 2 r_s [s] | contacts q–q / q–o | max roll [rad] | thesis | max pitch [rad] | thesis | flipped | "
-              "outcome | thesis' words |", "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+              "outcome | safe with jittered starts | min pair, jittered [m] | thesis' words |",
+              "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for name, m in ok.items():
         ref = THESIS.get(name, ThesisValues())
         pair = f"Q{''.join(map(str, m['min_pair']))}" if m["min_pair"] else "—"
@@ -215,7 +262,8 @@ def report(results: dict[str, dict], header: str, figure_dir: str, figures: tupl
             f"{_f(ref.min_pair_m, 3)} | {_f(m['min_obstacle_clearance_m'], 3)} | {_f(ref.min_obstacle_m, 3)} | "
             f"{m['safety_violation_s']:.2f} | {m['quad_contacts']} / {m['obstacle_contacts']} | "
             f"{m['max_abs_roll_rad']:.3f} | {_f(ref.max_roll, 4)} | {m['max_abs_pitch_rad']:.3f} | "
-            f"{_f(ref.max_pitch, 4)} | {_flipped(m)} | {_verdict_safety(m, ref.safe)} | {ref.note} |")
+            f"{_f(ref.max_pitch, 4)} | {_flipped(m)} | {_verdict_safety(m, ref.safe)} | {_robustness(m)} | "
+            f"{_perturbed_pairs(m)} | {ref.note} |")
     lines += ["", "## Why results differ", ""] + [f"- {text}" for text in causes(ok)]
     lines += ["", "## Figures", "",
               "Trajectories (circle: start, star: final position, red: closer than 2 r_s to another agent, "
@@ -279,14 +327,14 @@ def causes(results: dict[str, dict]) -> list[str]:
                    "per agent is often infeasible together with the input limits (counted as QP failures and "
                    "softened by the least uniform relaxation), and the outcome is sensitive to small changes of "
                    "starts, alpha and lambda (docs/avoidance.md).")
-    sensitive = [n for n in results if n.startswith("case2") or n in ("case3", "case4")]
-    if sensitive:
-        out.append("Sensitivity: the avoidance runs switch their output constraints on and off every few samples, "
-                   "which makes the closed loop sensitive to differences at the QP solver's tolerance (1e-7): "
-                   "flying the same scenario with another exact solver path (e.g. `--set control.engine=per_agent`) "
-                   "gives the same first seconds (tests/test_fast_path.py) but can move a closest approach by metres "
-                   "later. Each run is deterministic; single avoidance outcomes should be read with this in mind "
-                   "(docs/avoidance.md).")
+    flips = [n for n, m in results.items() if any(_safe(r) != _safe(m) for r in m.get("perturbed", [])
+                                                  if "error" not in r)]
+    if flips:
+        out.append(f"Sensitivity ({', '.join(flips)}): the outcome (safe or not) changes when every start moves by "
+                   f"about {_jitter(results) * 1e3:g} mm. The avoidance constraints switch on and off every few "
+                   "samples, so the closed loop amplifies tiny differences (also those at the QP solver's "
+                   "tolerance, 1e-7); each run is deterministic, but a single run's outcome is one sample of a "
+                   "sensitive system (docs/avoidance.md).")
     if any("5agents" in n for n in results):
         out.append("Five agents: the thesis itself reports the strategy unreliable beyond four agents (§6.2.2) and "
                    "does not give its graphs; ours are in the scenario files.")

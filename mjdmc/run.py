@@ -66,7 +66,7 @@ def simulate(scenario: Scenario, on_step: Callable[[], None] | None = None,
     `rerun` target), the run is streamed to Rerun while it is simulated."""
     if rerun is None and rerun_path is not None:
         rerun = RerunTarget(path=rerun_path)
-    scene = build_scene(SceneConfig(starts=scenario.starts, obstacles=scenario.obstacles,
+    scene = build_scene(SceneConfig(starts=scenario.flown_starts(), obstacles=scenario.obstacles,
                                     timestep=scenario.timestep, safety_radius=scenario.avoidance.safety_radius))
     team = build_team(scene.starts, np.array(scenario.adjacency), scenario.formation, scenario.control,
                       scene.quad, scenario.avoidance, scene.obstacle_centers, scene.obstacle_radii)
@@ -97,6 +97,7 @@ def simulate(scenario: Scenario, on_step: Callable[[], None] | None = None,
         recorder.close()
     metrics = summarise(scenario.name, trajectory, sim, team, wall)
     metrics["seed"] = scenario.seed
+    metrics["start_jitter_m"] = scenario.start_jitter
     return RunResult(scenario, metrics, trajectory, team, sim)
 
 

@@ -5,7 +5,8 @@ in one line (`ConfigError`).  Schema (defaults are Table 6.1's):
 
     name = "case2"                 # required
     duration = 200.0               # simulated seconds, required
-    seed = 0                       # recorded; the pipeline has no randomness yet
+    seed = 0                       # seeds the start jitter (the only randomness)
+    start_jitter = 0.0             # [m] std. dev. of a random x-y offset of every start (0: none)
     description = "..."            # optional
     [physics]     timestep = 0.002
     [control]     sample_time = 0.05, prediction_horizon = 180, control_horizon = 2,
@@ -54,7 +55,7 @@ INTEGER = "an integer"
 STRING = "a string"
 
 SCHEMA: dict[str, Any] = {
-    "name": STRING, "duration": NUMBER, "seed": INTEGER, "description": STRING,
+    "name": STRING, "duration": NUMBER, "seed": INTEGER, "start_jitter": NUMBER, "description": STRING,
     "physics": {"timestep": NUMBER},
     "control": {"sample_time": NUMBER, "prediction_horizon": INTEGER, "control_horizon": INTEGER,
                 "move_suppression": "lambda", "setpoint_filter": NUMBER, "barrier_weight": NUMBER,
@@ -80,7 +81,10 @@ class Scenario:
         starts: (x, y, z, psi) per agent [m, m, m, rad].
         adjacency: N x N, a_ij = 1 when i receives from j.
         duration: simulated time [s]; timestep: physics step [s].
-        seed: recorded in the outputs (nothing is random yet).
+        seed: seeds the start jitter; recorded in the outputs.
+        start_jitter: standard deviation [m] of a random x-y offset added to
+            every start (numpy's default_rng(seed)); 0 flies the starts as
+            written.  Used to measure how sensitive an outcome is.
     """
 
     name: str
@@ -93,7 +97,15 @@ class Scenario:
     duration: float = 200.0
     timestep: float = 0.002
     seed: int = 0
+    start_jitter: float = 0.0
     description: str = ""
+
+    def flown_starts(self) -> tuple:
+        """The starts with the seeded x-y jitter applied (the starts themselves when it is 0)."""
+        if self.start_jitter == 0:
+            return self.starts
+        offsets = np.random.default_rng(self.seed).normal(0.0, self.start_jitter, (len(self.starts), 2))
+        return tuple((x + dx, y + dy, z, psi) for (x, y, z, psi), (dx, dy) in zip(self.starts, offsets))
 
 
 def _is_number(v) -> bool:
@@ -255,9 +267,12 @@ def scenario_from_tree(tree: dict) -> Scenario:
             av[key] = tuple(av[key])
     avoidance = AvoidanceConfig(**av)
     avoidance.validate(n)
+    jitter = float(tree.get("start_jitter", 0.0))
+    if jitter < 0:
+        raise ConfigError(f"start_jitter: expected a number >= 0 [m], got {jitter}")
     obstacles = tuple(Obstacle(tuple(float(v) for v in o["center"]), float(o["radius"]))
                       for o in tree.get("obstacles", []))
     return Scenario(name=tree["name"], starts=starts, adjacency=tuple(map(tuple, adjacency)),
                     formation=formation, control=control, avoidance=avoidance, obstacles=obstacles,
                     duration=float(tree["duration"]), timestep=float(tree.get("physics", {}).get("timestep", 0.002)),
-                    seed=int(tree.get("seed", 0)), description=tree.get("description", ""))
+                    seed=int(tree.get("seed", 0)), start_jitter=jitter, description=tree.get("description", ""))

@@ -62,7 +62,7 @@ def test_case3_with_the_thesis_parameters():
 
 @pytest.mark.slow
 @pytest.mark.xfail(strict=True, reason="Table 5.1 bounds the predicted motion, not the approach to the obstacle: "
-                                       "consensus pushes Q1 into O1 (docs/avoidance.md)")
+                                       "consensus pushes agents into the obstacles (docs/avoidance.md)")
 def test_case4_with_the_thesis_parameters():
     assert_safe(fly("case4"))
 

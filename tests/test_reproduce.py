@@ -23,6 +23,11 @@ def test_reproduce_reduced_set_writes_report_figures_and_doc(tmp_path):
     rows = [line for line in report.splitlines() if line.startswith(("| baseline |", "| case4 |"))]
     assert len(rows) == 4  # one row per scenario in each table
     assert "| case4 |" in report and "1.605" in report  # the thesis' quoted obstacle distance beside ours
+    assert "safe with jittered starts" in report
+    import json
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert [r["seed"] for r in metrics["case4"]["perturbed"]] == [1, 2]
+    assert all(r["start_jitter_m"] == 0.001 for r in metrics["case4"]["perturbed"])
     for name in ("baseline", "case4"):
         for fig in FIGURES:
             assert (out / "runs" / name / f"{fig}.png").stat().st_size > 10_000

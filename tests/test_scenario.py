@@ -125,3 +125,16 @@ def test_run_writes_metrics_timeseries_and_resolved_scenario(tmp_path):
 def test_unknown_engine_is_rejected(capsys):
     assert main(["run", str(THESIS / "case2.toml"), "--set", "control.engine=fast", "--duration", "0.1", "--quiet"]) == 2
     assert "control.engine: expected one of ('batched', 'per_agent'), got 'fast'" in capsys.readouterr().err
+
+
+def test_start_jitter_is_seeded_and_validated(capsys):
+    base = load_scenario(THESIS / "case2.toml")
+    assert base.flown_starts() == base.starts  # no jitter: the starts as written
+    a = load_scenario(THESIS / "case2.toml", ["start_jitter=0.001", "seed=1"]).flown_starts()
+    b = load_scenario(THESIS / "case2.toml", ["start_jitter=0.001", "seed=1"]).flown_starts()
+    c = load_scenario(THESIS / "case2.toml", ["start_jitter=0.001", "seed=2"]).flown_starts()
+    assert a == b and a != c
+    offsets = [(p[0] - q[0], p[1] - q[1], p[2] - q[2], p[3] - q[3]) for p, q in zip(a, base.starts)]
+    assert all(abs(dx) < 0.005 and abs(dy) < 0.005 and dz == 0 and dpsi == 0 for dx, dy, dz, dpsi in offsets)
+    assert main(["run", str(THESIS / "case2.toml"), "--set", "start_jitter=-0.1", "--quiet"]) == 2
+    assert "start_jitter: expected a number >= 0 [m], got -0.1" in capsys.readouterr().err

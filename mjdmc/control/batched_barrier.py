@@ -60,10 +60,15 @@ def _qp_by_guess(hess: np.ndarray, grad: np.ndarray, G: np.ndarray, low: np.ndar
     r = np.einsum("pki,pi->pk", G, free)
     over, under = r - high, low - r
     violation = np.maximum(over, under)
-    metric = np.sqrt(np.einsum("pki,pij,pkj->pk", G, Hinv, G))
+    g0, g1 = G[:, :, 0], G[:, :, 1]
+    metric = np.sqrt(Hinv[:, 0, 0, None] * g0 * g0 + (Hinv[:, 0, 1] + Hinv[:, 1, 0])[:, None] * g0 * g1
+                     + Hinv[:, 1, 1, None] * g1 * g1)  # sqrt(C_r H^-1 C_r')
     scaled = np.where(violation > 0, violation / np.where(metric > 0, metric, np.inf), -np.inf)
-    order = np.argsort(-scaled, axis=1)[:, :2]
     idx = np.arange(P)
+    first = scaled.argmax(axis=1)
+    runner_up = scaled.copy()
+    runner_up[idx, first] = -np.inf
+    order = np.column_stack([first, runner_up.argmax(axis=1)])  # the two most violated rows
     side = np.where(over[idx[:, None], order] > under[idx[:, None], order], 1.0, -1.0)  # (P, 2)
     a = G[idx[:, None], order] * side[:, :, None]  # (P, 2, 2): the two candidate rows as a s <= b
     b = np.where(side > 0, high[idx[:, None], order], -low[idx[:, None], order])
@@ -108,13 +113,21 @@ def solve_barrier_batch(optimizers: list[MoveOptimizer], c: np.ndarray, lower: n
     qp_calls = np.zeros(P, dtype=int)
     low, high = low.copy(), high.copy()
     x = np.clip(-_mv(_inv2(H), c), inner_low[:, None], inner_up[:, None])
-    # phase 1: the clipped unconstrained optimum, else du = 0, else the relaxation LP
+    # phase 1: the clipped unconstrained optimum, else du = 0, else the clipped optimum under the rows,
+    # else the relaxation LP
     start = x
     feasible = _rows_ok(np.einsum("pki,pi->pk", G, start), low, high, _FEASIBILITY)
     zero = np.clip(np.zeros((P, 2)), inner_low[:, None], inner_up[:, None])
     use_zero = ~feasible & _rows_ok(np.einsum("pki,pi->pk", G, zero), low, high, _FEASIBILITY)
     x = np.where(use_zero[:, None], zero, x)
-    for p in np.flatnonzero(~feasible & ~use_zero):
+    rest = np.flatnonzero(~feasible & ~use_zero)
+    if len(rest):  # the cost's minimiser under the rows alone, clipped into the bounds
+        guess, solved = _qp_by_guess(H[rest], c[rest], G[rest], low[rest], high[rest])
+        guess = np.clip(guess, inner_low[rest, None], inner_up[rest, None])
+        ok = solved & _rows_ok(np.einsum("pki,pi->pk", G[rest], guess), low[rest], high[rest], _FEASIBILITY)
+        x[rest[ok]] = guess[ok]
+        rest = rest[~ok]
+    for p in rest:
         relax, x[p] = optimizers[p]._least_relaxation((low[p], high[p]), inner_low[p], inner_up[p])
         if relax > 2e-4:  # the LP's optimum is 0 up to the margin it adds
             low[p], high[p] = low[p] - relax, high[p] + relax

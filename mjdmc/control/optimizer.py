@@ -15,7 +15,9 @@ Input-rate limits, two modes:
   ln(du_q - lb)].  The barrier is not a QP term (BRIEF §7), so we minimise
   J by damped Newton steps.  Phase 1 finds a start strictly inside the
   bounds (shrunk by 0.1 %) that satisfies the output rows: the clipped
-  unconstrained optimum or du = 0 when they do, else the LP below.  Each Newton step is the QP of
+  unconstrained optimum, du = 0, or the clipped optimum of the quadratic
+  cost under the rows alone (a verified active-set guess) when one of them
+  does, else the LP below.  Each Newton step is the QP of
   J's quadratic model (barrier Hessian mu (1/(ub-du)^2 + 1/(du-lb)^2) on the
   diagonal) under the output constraints; when the unconstrained Newton step
   (a 2x2 solve) already satisfies them it is that QP's solution and no
@@ -42,6 +44,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from mjdmc.control.active_set import verified_solution
 from mjdmc.control.dynamic_matrix import AxisDmcModel
 from mjdmc.control.qp_backend import check_solver, make_backend
 from mjdmc.control.relaxation import RelaxationLp
@@ -132,6 +135,12 @@ class MoveOptimizer:
         # a little more than the optimum (1e-4 in the output's unit), so that the relaxed set has an interior
         return s * (1 + 1e-6) + 1e-4, np.clip(x, lower, upper)
 
+    def _rows_optimum(self, c, rows) -> np.ndarray | None:
+        """The quadratic cost's minimiser under the output rows alone (no rate bounds), when a
+        verified active-set guess finds it (`mjdmc.control.active_set`): a phase-1 candidate."""
+        found = verified_solution(self.model.hessian, c, self.model.G, rows[0], rows[1], [])
+        return None if found is None else found[0]
+
     @staticmethod
     def _relaxed(rows, s):
         return rows[0] - s, rows[1] + s
@@ -145,6 +154,10 @@ class MoveOptimizer:
         reliably nor fails fast on them.)"""
         G = self.model.G
         for x in candidates:
+            if callable(x):  # computed only when the cheaper candidates failed
+                x = x()
+                if x is None:
+                    continue
             x = np.clip(x, lower, upper)
             gx = G @ x
             if np.all(gx <= rows[1] + _FEASIBILITY) and np.all(gx >= rows[0] - _FEASIBILITY):
@@ -188,7 +201,8 @@ class MoveOptimizer:
         x = np.clip(np.linalg.solve(H, -c), inner_low, inner_up)
         if rows is not None:
             # phase 1: a start inside the bounds that satisfies the rows (relaxed if need be)
-            feasible, relax, x = self._feasible(rows, inner_low, inner_up, [x, np.zeros(n)])
+            feasible, relax, x = self._feasible(rows, inner_low, inner_up,
+                                                [x, np.zeros(n), lambda: self._rows_optimum(c, rows)])
             if not feasible:
                 rows, status = self._relaxed(rows, relax), "softened"
 

@@ -9,7 +9,8 @@ i.e. the smallest worst-case violation s* of the predicted output bounds
 that some move sequence within the rate bounds achieves.  Solved by HiGHS
 through `highspy` on a persistent model: the matrix [G, -1; G, +1] is passed
 once and each call changes only bounds (inactive rows get infinite ones),
-so HiGHS restarts from its previous basis.  About 20x faster than building
+so HiGHS restarts from its previous basis (and, should that stall, once
+more from scratch before the failure is reported).  About 20x faster than building
 the problem with `scipy.optimize.linprog` per call (same solver; BENCHMARKS.md).
 """
 
@@ -74,6 +75,10 @@ class RelaxationLp:
         h.changeRowsBounds(2 * self.n_p, self._rows, row_lower, row_upper)
         h.changeColsBounds(self.n_u, self._cols, np.full(self.n_u, lower), np.full(self.n_u, upper))
         h.run()
+        if h.getModelStatus() != highspy.HighsModelStatus.kOptimal:
+            # a warm start from a badly conditioned previous basis can stall: solve once more from scratch
+            h.clearSolver()
+            h.run()
         if h.getModelStatus() != highspy.HighsModelStatus.kOptimal:
             status = h.modelStatusToString(h.getModelStatus())
             h.clearSolver()  # the next call starts afresh
