@@ -33,6 +33,7 @@ THESIS_DIR = ROOT / "scenarios" / "thesis"
 CONSENSUS_MATCH = 0.10  # relative difference [-] within which a consensus time counts as reproduced
 DOC_FIGURES = ("trajectories_2d", "distances")
 PERTURBED_RUNS = 2  # runs per scenario with jittered starts (seeds 1, 2, ...)
+GRAPH_STUDIES = {"case2_spanning_tree", "case2_strongly_connected", "case2_5agents_a", "case2_5agents_b"}
 START_JITTER = 0.001  # [m] standard deviation of their x-y start offsets
 
 
@@ -286,9 +287,11 @@ def causes(results: dict[str, dict]) -> list[str]:
               for k, a in enumerate(("x", "y", "z", "psi"))]
     if ratios:
         out.append(f"Computation time: our mean per-axis time is {min(ratios):.0f}-{max(ratios):.0f}x below "
-                   "Table 6.2's MATLAB numbers: compiled ProxSuite QPs through a persistent, warm-started solver, and "
-                   "Newton steps that need no QP while no output constraint is active. Runs share the CPU here "
-                   "(--jobs), so these times are upper bounds; BENCHMARKS.md has single-core numbers.")
+                   "Table 6.2's MATLAB numbers: all agents are stepped together in NumPy (`control.engine = "
+                   "batched`, an axis' time is its share), the QP of a Newton step is mostly answered by a "
+                   "KKT-verified active-set guess and otherwise by a persistent, warm-started ProxSuite solver, and "
+                   "unconstrained problems need no QP. Runs share the CPU here (--jobs), so these times are upper "
+                   "bounds; BENCHMARKS.md has single-core numbers.")
     tilted = [n for n, m in results.items() if ref(n).max_roll and m["max_abs_roll_rad"] > 2 * ref(n).max_roll]
     if tilted:
         out.append(f"Angles ({', '.join(tilted)}): the thesis' quoted angles (< 0.19 rad) come from its linear "
@@ -297,10 +300,19 @@ def causes(results: dict[str, dict]) -> list[str]:
                    "(docs/avoidance.md).")
     slow = [n for n, m in results.items()
             if _verdict_consensus(m["consensus_time_s"], ref(n).consensus_s) == "differs"]
-    if slow:
-        out.append(f"Consensus time ({', '.join(slow)}): we read (4.3) as an Euler step from the current positions "
-                   "(docs/dmc.md), the only reading of ours that gives the ring Table 6.2's time scale; the thesis "
-                   "does not say how in-degrees are weighted, which sets how the time depends on the graph.")
+    graphs = [n for n in slow if n in GRAPH_STUDIES]
+    rings = [n for n in slow if n not in GRAPH_STUDIES]
+    if graphs:
+        out.append(f"Consensus time on other graphs ({', '.join(graphs)}): we read (4.3) as an Euler step from the "
+                   "current positions (docs/dmc.md), the only reading of ours that gives the ring Table 6.2's time "
+                   "scale; the thesis does not say how in-degrees are weighted, which sets how the time depends on "
+                   "the graph.")
+    if rings:
+        timing = ", ".join(f"{n}: last constraint active at {_f(results[n].get('last_constraint_active_s'), 0)} s, "
+                           f"consensus at {_f(results[n]['consensus_time_s'], 0)} s" for n in rings)
+        out.append(f"Consensus time on the ring ({timing}): the formation closes well after the avoidance "
+                   "manoeuvres end, so the extra time is spent in the consensus phase that follows them; which "
+                   "difference to the thesis' model causes it is not isolated.")
     if "baseline" in results:
         m = results["baseline"]
         pairs = m["pair_min_distance_m"]

@@ -50,6 +50,14 @@ def solve_time_stats(agents) -> dict[str, dict[str, float]]:
     return stats
 
 
+def last_constraint_time(traj: dict) -> float | None:
+    """The last control instant [s] at which some agent had an active output constraint (None: never)."""
+    active = traj.get("constraint_active")
+    if active is None or not np.any(active):
+        return None
+    return float(traj["time"][np.flatnonzero(np.asarray(active).any(axis=(1, 2)))[-1]])
+
+
 def flipped_agents(euler: np.ndarray) -> list[int]:
     """1-based agents whose roll or pitch exceeded pi/2 in magnitude at some control sample
     (the body turned upside down; euler (T, N, 3) [rad], Z-Y-X)."""
@@ -80,6 +88,7 @@ def summarise(name: str, traj: dict, sim, team, wall_time: float,
         "max_abs_roll_rad": float(np.max(np.abs(euler[:, :, 0]))),
         "max_abs_pitch_rad": float(np.max(np.abs(euler[:, :, 1]))),
         "flipped_agents": flipped_agents(euler),
+        "last_constraint_active_s": last_constraint_time(traj),
         "final_formation_error_m": float(error[-1]),
         "final_yaw_rad": euler[-1, :, 2].tolist(),
         "max_abs_input": {a: float(np.max(np.abs(inputs[:, :, k]))) for k, a in enumerate(AXES)},
