@@ -73,8 +73,13 @@ def test_quaternions_match_mujoco_convention():
 def test_connect_streams_to_a_running_viewer_and_rejects_bad_urls(tmp_path, capsys):
     import rerun as rr
 
+    import socket
+
+    with socket.socket() as probe:  # a free port, so that a viewer the user runs is not disturbed
+        probe.bind(("127.0.0.1", 0))
+        port = probe.getsockname()[1]
     server = rr.RecordingStream("test-viewer")
-    url = server.serve_grpc(grpc_port=19876)
+    url = server.serve_grpc(grpc_port=port)
     try:
         assert main(["run", str(CASE4), "--duration", "0.5", "--out", str(tmp_path / "a"), "--connect", url,
                      "--quiet"]) == 0
