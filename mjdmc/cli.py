@@ -138,10 +138,8 @@ def _bench(args, argv) -> int:
 
     config = with_overrides(QUICK if args.quick else BenchConfig(), args.agents, args.duration, args.repeats,
                             args.scenes)
-    config.validate()
     results = run_bench(config)
-    command = "mjdmc bench " + " ".join(argv if argv is not None else sys.argv[1:])[len("bench"):].strip()
-    results["command"] = command.strip()
+    results["command"] = "mjdmc " + " ".join(argv if argv is not None else sys.argv[1:])
     args.json.parent.mkdir(parents=True, exist_ok=True)
     args.json.write_text(json.dumps(results, indent=2) + "\n")
     section = markdown(results, results["command"])

@@ -26,23 +26,13 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from mjdmc.control.linear_model import AXES
+from mjdmc.sim.distances import pair_distances, surface_clearances
 
 FIGSIZE = (10.0, 7.0)  # [in]
 DPI = 100  # every figure is 1000 x 700 pixels
 FIGURES = ("trajectories_2d", "trajectories_3d", "distances", "inputs", "angles")
 INPUT_LABELS = {"x": r"$\bar\tau_\theta$ (x) [rad/s$^2$]", "y": r"$\bar\tau_\phi$ (y) [rad/s$^2$]",
                 "z": r"$\bar T$ (z) [N]", "psi": r"$\bar\tau_\psi$ (yaw) [rad/s$^2$]"}
-
-
-def pair_distances(position: np.ndarray) -> tuple[np.ndarray, list[tuple[int, int]]]:
-    """(T, P) distances of every pair i < j of positions (T, N, 3) and the 0-based pairs."""
-    i, j = np.triu_indices(position.shape[1], k=1)
-    return np.linalg.norm(position[:, i] - position[:, j], axis=2), list(zip(i.tolist(), j.tolist()))
-
-
-def obstacle_clearances(position: np.ndarray, centers: np.ndarray, radii: np.ndarray) -> np.ndarray:
-    """(T, N, M) distance from each agent's centre to each obstacle's surface [m]."""
-    return np.linalg.norm(position[:, :, None, :] - centers[None, None], axis=3) - radii
 
 
 def _save(fig: Figure, path: Path) -> None:
@@ -66,12 +56,14 @@ def write_figures(folder: Path, trajectory: dict, safety_radius: float, limits: 
     colors = _colors(n)
     centers = np.asarray(obstacle_centers, float).reshape(-1, 3)
     radii = np.asarray(obstacle_radii, float).reshape(-1)
-    dist, pairs = pair_distances(pos)
+    first, second = np.triu_indices(n, k=1)
+    pairs = list(zip(first.tolist(), second.tolist()))
+    dist = pair_distances(pos, first, second)
     near_agent = np.zeros(pos.shape[:2], dtype=bool)
     for p, (i, j) in enumerate(pairs):
         near_agent[:, i] |= dist[:, p] < 2 * safety_radius
         near_agent[:, j] |= dist[:, p] < 2 * safety_radius
-    clearance = obstacle_clearances(pos, centers, radii)
+    clearance = surface_clearances(pos, centers, radii)
     near_obstacle = (clearance < safety_radius).any(axis=2) if len(radii) else np.zeros_like(near_agent)
     written = []
 

@@ -41,6 +41,7 @@ import rerun.blueprint as rrb
 from mjdmc.control.linear_model import AXES
 from mjdmc.errors import ConfigError, MjdmcError
 from mjdmc.plant.state import AgentStates
+from mjdmc.sim.distances import pair_distances, surface_clearances
 
 PREDICTION_STRIDE = 10  # log every 10th predicted point (0.5 s apart)
 DEFAULT_FLUSH_EVERY = 100  # control steps per batch (5 s of simulated time at delta = 0.05 s)
@@ -188,10 +189,10 @@ class RerunRecorder:
         b["inputs"].append(np.array(inputs, dtype=float))
         b["euler"].append(states.euler.copy())
         b["solve"].append(self.team.last_solve_times() * 1e3)
-        b["distance"].append(np.linalg.norm(pos[self._i] - pos[self._j], axis=1))
+        b["distance"].append(pair_distances(pos, self._i, self._j))
         b["predicted"].append(np.array([np.column_stack([p.values[1::PREDICTION_STRIDE] for p in a.predictions[:3]])
                                         for a in self.team.agents]))
-        b["clearance"].append(np.linalg.norm(pos[:, None, :] - self._centers[None], axis=2) - self._radii)
+        b["clearance"].append(surface_clearances(pos, self._centers, self._radii))
         if len(b["time"]) >= self.flush_every:
             self.flush()
 

@@ -78,10 +78,9 @@ def simulate(scenario: Scenario, on_step: Callable[[], None] | None = None,
 
         recorder = RerunRecorder(scene, team, scenario.avoidance.safety_radius, scenario.control.limits.per_axis,
                                  path=rerun.path, spawn=rerun.spawn, connect=rerun.connect)
-    solve_time, active = [], []
+    active = []
 
     def each_step(t, states, inputs):
-        solve_time.append(team.last_solve_times())
         active.append(team.constraint_activity())
         if recorder is not None:
             recorder.log_step(t, states, inputs)
@@ -91,7 +90,8 @@ def simulate(scenario: Scenario, on_step: Callable[[], None] | None = None,
     wall = time.perf_counter()
     trajectory = fly(sim, team, scenario.duration, each_step).arrays()
     wall = time.perf_counter() - wall
-    trajectory["solve_time"] = np.asarray(solve_time)
+    # (T, N, 4) from the agents' logs (N, 4, T)
+    trajectory["solve_time"] = np.array([a.log.solve_time for a in team.agents]).transpose(2, 0, 1)
     trajectory["constraint_active"] = np.asarray(active)
     if recorder is not None:
         recorder.close()

@@ -158,7 +158,8 @@ def test_batched_barrier_equals_move_optimizer_on_constrained_problems():
     high = np.broadcast_to(cap - free, (P, n_p)).copy()
     low = np.full((P, n_p), -np.inf)
     c = -error @ model.G
-    result = solve_barrier_batch(batch, c, lower, upper, low, high)
+    result = solve_barrier_batch(batch, np.broadcast_to(model.hessian, (P, 2, 2)), np.broadcast_to(model.G, (P, n_p, 2)),
+                                 c, lower, upper, low, high)
     for p in range(P):
         ref = single[p].solve(error[p], lower[p], upper[p], low[p], high[p])
         assert result.status[p] == ref.status

@@ -6,7 +6,8 @@ import numpy as np
 from matplotlib.image import imread
 
 from mjdmc.cli import main
-from mjdmc.plots import DPI, FIGSIZE, FIGURES, obstacle_clearances, pair_distances
+from mjdmc.plots import DPI, FIGSIZE, FIGURES
+from mjdmc.sim.distances import pair_distances, surface_clearances
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -35,8 +36,7 @@ def test_distance_helpers():
     pos = np.zeros((1, 3, 3))
     pos[0, 1] = [3, 4, 0]
     pos[0, 2] = [0, 0, 2]
-    d, pairs = pair_distances(pos)
-    assert pairs == [(0, 1), (0, 2), (1, 2)]
+    d = pair_distances(pos, *np.triu_indices(3, k=1))
     np.testing.assert_allclose(d[0], [5, 2, np.sqrt(29)])
-    c = obstacle_clearances(pos, np.array([[0, 0, 10.0]]), np.array([1.0]))
+    c = surface_clearances(pos, np.array([[0, 0, 10.0]]), np.array([1.0]))
     np.testing.assert_allclose(c[0, :, 0], [9, np.sqrt(125) - 1, 7])

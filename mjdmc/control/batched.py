@@ -38,7 +38,6 @@ import numpy as np
 from mjdmc.control.avoidance import team_bounds
 from mjdmc.control.batched_barrier import damped_update, solve_barrier_batch
 from mjdmc.control.dmc_agent import DmcAgent, output_rows
-from mjdmc.control.linear_model import AXES
 from mjdmc.control.network import Network
 from mjdmc.control.optimizer import _INTERIOR
 from mjdmc.control.team import DistributedTeam
@@ -62,8 +61,7 @@ class BatchedTeam(DistributedTeam):
         self.relative_sum = self.adjacency @ offsets - self.degree[:, None] * offsets
         self.start = np.array([a.start for a in agents])
         self.altitude = np.array([a.altitude for a in agents])
-        self.gains = [design.feedback.design.gains[a] for a in AXES]
-        self.G = [m.G for m in design.axes]
+        self.G = np.array([m.G for m in design.axes])  # (4, n_p, n_u)
         self.H = np.array([m.hessian for m in design.axes])  # (4, n_u, n_u)
         self.approach = agents[0]._approach
         self.limit = cfg.limits.per_axis
@@ -80,10 +78,12 @@ class BatchedTeam(DistributedTeam):
             a.u_mpc = self.u_mpc[i]
             for k, p in enumerate(a.predictions):
                 p.values = self.values[i, k]
+        self.desired = np.array([a.desired for a in agents])
+        for i, a in enumerate(agents):
+            a.information, a.desired = self.information[i], self.desired[i]
         self.in_neighbours = network.in_neighbours
         self.n_u = cfg.control_horizon
         self.avoidances = [a.avoidance for a in agents] if agents[0].avoidance is not None else []
-        self.desired = np.empty((n, 4))
 
     def desired_positions(self, states: AgentStates) -> np.ndarray:
         """(N, 4) desired (x, y, z, psi) by consensus (4.3) for every agent; roots hold their start."""
@@ -95,9 +95,7 @@ class BatchedTeam(DistributedTeam):
             xi = self.information
             rel = np.column_stack([self.relative_sum, np.zeros(self.n)])
             xi = np.where(self.roots[:, None], xi, xi + cfg.sample_time * (A @ xi - deg * xi - rel))
-            self.information[:] = xi
-            for i, a in enumerate(self.agents):
-                a.information = self.information[i]
+            self.information[:] = xi  # the agents' information states are views of it
             desired[:, [0, 1, 3]] = xi
         else:
             own = np.column_stack([states.position[:, :2], states.euler[:, 2]])
@@ -117,9 +115,7 @@ class BatchedTeam(DistributedTeam):
             return super().compute(time_now, states)
         tic = time.perf_counter()
         n, values = self.n, self.values
-        self.desired = desired = self.desired_positions(states)
-        for a, d in zip(self.agents, desired):
-            a.desired = d
+        self.desired[:] = desired = self.desired_positions(states)  # the agents' `desired` are views
         outputs = np.column_stack([states.position, states.euler[:, 2]])  # y per axis (N, 4)
         values += (outputs - values[:, :, 0])[:, :, None]  # (4.14)
         free = values[:, :, 1:]
@@ -153,8 +149,9 @@ class BatchedTeam(DistributedTeam):
             t0 = time.perf_counter()
             keys = list(rows)
             i_, k_ = np.array(keys).T
-            result = solve_barrier_batch([self.agents[i].optimizers[k] for i, k in keys], c[i_, k_], lower[i_, k_],
-                                         upper[i_, k_], np.array([rows[key][0] for key in keys]),
+            result = solve_barrier_batch([self.agents[i].optimizers[k] for i, k in keys], self.H[k_], self.G[k_],
+                                         c[i_, k_], lower[i_, k_], upper[i_, k_],
+                                         np.array([rows[key][0] for key in keys]),
                                          np.array([rows[key][1] for key in keys]))
             moves[i_, k_] = result.moves
             for (i, k), status, its, qps in zip(keys, result.status, result.iterations, result.qp_calls):
@@ -193,7 +190,9 @@ class BatchedTeam(DistributedTeam):
         """`MoveOptimizer._solve_barrier` without output rows, for B problems at once:
         c (B, n_u), H (B, n_u, n_u), bounds (B,).  Writes the first moves into moves[where];
         returns the Newton iterations per problem.  Converged problems are frozen (masks), so
-        each problem takes exactly the iterates the scalar optimiser takes."""
+        each problem takes exactly the iterates the scalar optimiser takes.  (It shares the line
+        search with `solve_barrier_batch` but not its linear algebra: merging the two changes
+        rounding, which the avoidance runs amplify into different outcomes, docs/avoidance.md.)"""
         mu, tol = self.mu, self.tolerance
         margin = _INTERIOR * (upper - lower)
         lo, up = lower[:, None], upper[:, None]

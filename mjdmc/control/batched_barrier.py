@@ -24,7 +24,7 @@ from mjdmc.control.optimizer import _FEASIBILITY, _FRACTION_TO_BOUNDARY, _INTERI
 
 @dataclass
 class BatchResult:
-    """Per problem: first moves (P,), status, Newton iterations, QP subproblems, relaxation."""
+    """Per problem: first moves (P,), status, Newton iterations, QP subproblems."""
 
     moves: np.ndarray
     status: list[str]
@@ -99,13 +99,12 @@ def _qp_by_guess(hess: np.ndarray, grad: np.ndarray, G: np.ndarray, low: np.ndar
     return step, solved
 
 
-def solve_barrier_batch(optimizers: list[MoveOptimizer], c: np.ndarray, lower: np.ndarray, upper: np.ndarray,
-                        low: np.ndarray, high: np.ndarray) -> BatchResult:
+def solve_barrier_batch(optimizers: list[MoveOptimizer], H: np.ndarray, G: np.ndarray, c: np.ndarray,
+                        lower: np.ndarray, upper: np.ndarray, low: np.ndarray, high: np.ndarray) -> BatchResult:
     """P barrier problems with output rows low <= G du <= high (P, n_p), each with its optimiser
-    (its model's G and H, mu, tolerance); c (P, 2), rate bounds (P,)."""
+    (for mu, tolerance, the QP backend and the LP); its model's Hessian H (P, 2, 2) and dynamic
+    matrix G (P, n_p, 2), c (P, 2), rate bounds (P,)."""
     P = len(optimizers)
-    H = np.array([o.model.hessian for o in optimizers])
-    G = np.array([o.model.G for o in optimizers])
     mu, tol, max_newton = optimizers[0].mu, optimizers[0].tolerance, optimizers[0].max_newton
     margin = _INTERIOR * (upper - lower)
     inner_low, inner_up = lower + margin, upper - margin
@@ -115,8 +114,7 @@ def solve_barrier_batch(optimizers: list[MoveOptimizer], c: np.ndarray, lower: n
     x = np.clip(-_mv(_inv2(H), c), inner_low[:, None], inner_up[:, None])
     # phase 1: the clipped unconstrained optimum, else du = 0, else the clipped optimum under the rows,
     # else the relaxation LP
-    start = x
-    feasible = _rows_ok(np.einsum("pki,pi->pk", G, start), low, high, _FEASIBILITY)
+    feasible = _rows_ok(np.einsum("pki,pi->pk", G, x), low, high, _FEASIBILITY)
     zero = np.clip(np.zeros((P, 2)), inner_low[:, None], inner_up[:, None])
     use_zero = ~feasible & _rows_ok(np.einsum("pki,pi->pk", G, zero), low, high, _FEASIBILITY)
     x = np.where(use_zero[:, None], zero, x)

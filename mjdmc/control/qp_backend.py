@@ -37,11 +37,10 @@ from __future__ import annotations
 import numpy as np
 import qpsolvers
 
-from mjdmc.control.active_set import verified_solution
+from mjdmc.control.active_set import ROW_TOLERANCE, verified_solution
 from mjdmc.errors import ConfigError
 
 BIG = 1e20  # ProxSuite's stand-in for an infinite bound
-ROW_TOLERANCE = 1e-7  # a row counts as satisfied within ProxSuite's eps_abs
 ADD_PER_ROUND = 4  # most violated rows added to the working set per round
 MAX_ROUNDS = 12
 
@@ -161,10 +160,9 @@ class ProxqpBackend:
         cap = -(-m // 4) * 4
         pad = cap - m
         Cp = np.vstack([C, np.repeat(C[:1], pad, axis=0)]) if pad else C
-        lp = np.concatenate([np.where(np.isfinite(l), l, -BIG), np.full(pad, -BIG)])
-        up = np.concatenate([np.where(np.isfinite(u), u, BIG), np.full(pad, BIG)])
-        lb = np.full(self._n, -BIG) if lb is None else np.where(np.isfinite(lb), lb, -BIG)
-        ub = np.full(self._n, BIG) if ub is None else np.where(np.isfinite(ub), ub, BIG)
+        lp = np.concatenate([_big(l, -1), np.full(pad, -BIG)])
+        up = np.concatenate([_big(u, 1), np.full(pad, BIG)])
+        lb, ub = _box(lb, -1, self._n), _box(ub, 1, self._n)
         qp = self._sized.get(cap)
         if qp is None:
             qp = self._sized[cap] = self._new_qp(cap)
@@ -178,10 +176,8 @@ class ProxqpBackend:
         return qp.results.x.copy(), qp.results.z[:m].copy()
 
     def _solve_full(self, H, g, l, u, lb=None, ub=None) -> np.ndarray | None:
-        l = np.where(np.isfinite(l), l, -BIG)
-        u = np.where(np.isfinite(u), u, BIG)
-        lb = np.full(self._n, -BIG) if lb is None else np.where(np.isfinite(lb), lb, -BIG)
-        ub = np.full(self._n, BIG) if ub is None else np.where(np.isfinite(ub), ub, BIG)
+        l, u = _big(l, -1), _big(u, 1)
+        lb, ub = _box(lb, -1, self._n), _box(ub, 1, self._n)
         if self._qp is None:
             self._qp = self._new_qp()
             self._qp.init(H, g, None, None, self.C, l, u, lb, ub)
@@ -194,6 +190,16 @@ class ProxqpBackend:
             self.failures += 1
             return None
         return self._qp.results.x.copy()
+
+
+def _big(bounds: np.ndarray, sign: int) -> np.ndarray:
+    """Bounds with +-inf replaced by ProxSuite's +-BIG (sign: -1 lower, +1 upper)."""
+    return np.where(np.isfinite(bounds), bounds, sign * BIG)
+
+
+def _box(bounds: np.ndarray | None, sign: int, n: int) -> np.ndarray:
+    """Box bounds for ProxSuite: none means +-BIG on every variable."""
+    return np.full(n, sign * BIG) if bounds is None else _big(bounds, sign)
 
 
 def _violation(r: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:

@@ -14,6 +14,16 @@ import numpy as np
 from mjdmc.plant.scene import Scene
 
 
+def pair_distances(positions: np.ndarray, i: np.ndarray, j: np.ndarray) -> np.ndarray:
+    """Distances [m] of the pairs (i[k], j[k]) of quad centres positions (..., N, 3) -> (..., P)."""
+    return np.linalg.norm(positions[..., i, :] - positions[..., j, :], axis=-1)
+
+
+def surface_clearances(positions: np.ndarray, centers: np.ndarray, radii: np.ndarray) -> np.ndarray:
+    """Distance [m] from each quad centre (..., N, 3) to each sphere's surface -> (..., N, M)."""
+    return np.linalg.norm(positions[..., :, None, :] - centers, axis=-1) - radii
+
+
 class DistanceMonitor:
     """Call `update(time)` after each `mj_step`, or `update_batch` with the samples of several."""
 
@@ -47,7 +57,7 @@ class DistanceMonitor:
         """Take S samples at once: times (S,) [s], quad centres (S, N, 3) [m], in time order
         (the same result as S calls of `update`)."""
         if len(self._i):
-            d = np.linalg.norm(positions[:, self._i] - positions[:, self._j], axis=2)  # (S, P)
+            d = pair_distances(positions, self._i, self._j)  # (S, P)
             np.minimum(self.pair_minimum, d.min(axis=0), out=self.pair_minimum)
             closest = d.min(axis=1)
             s = int(np.argmin(closest))  # first sample of the smallest distance
@@ -58,7 +68,7 @@ class DistanceMonitor:
                 self.min_pair_time = float(times[s])
             self.safety_violation_time += self._dt * int(np.count_nonzero(closest < self.safety_distance))
         if len(self._radii):
-            clearance = np.linalg.norm(positions[:, :, None, :] - self._centers[None, None], axis=3) - self._radii
+            clearance = surface_clearances(positions, self._centers, self._radii)  # (S, N, M)
             flat = clearance.reshape(len(times), -1)
             closest = flat.min(axis=1)
             s = int(np.argmin(closest))
