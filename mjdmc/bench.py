@@ -7,8 +7,9 @@ and at the scenarios' 500 Hz (2 ms), one process, one core:
 (a) per-axis solve time: every axis problem of the closed loop with the
     default solver (median, p99); and the axis problems with an active output
     constraint (the only ones that can reach a QP solver), recorded in a run
-    of the same scene with the per-agent engine and replayed through
-    `MoveOptimizer` with every installed qpsolvers backend, in the same run;
+    of the same scene through the team's problem hook and replayed one by one
+    through the kernel (`solve_moves`) with every installed qpsolvers backend,
+    in the same run;
 (b) per-agent control step time (all four axes, avoidance included);
 (c) the closed loop's real-time factor (simulated / wall time of `fly`:
     observe, control, mix, physics with the contact and distance monitors);
@@ -35,7 +36,7 @@ import numpy as np
 import qpsolvers
 
 from mjdmc.bench_scene import SCENES, ring_scenario
-from mjdmc.control.optimizer import MoveOptimizer
+from mjdmc.control.optimization.kernel import ProblemSlot, solve_moves
 from mjdmc.errors import ConfigError
 from mjdmc.plant.scene import SceneConfig, build_scene
 
@@ -110,37 +111,40 @@ def closed_loop(n: int, timestep: float, duration: float, scene: str = "crowded"
 
 
 def record_constrained(n: int, timestep: float, duration: float, scene: str = "crowded") -> list:
-    """The axis problems with an active output constraint of one run, in order, as each agent's
-    `MoveOptimizer` sees them (the run uses the per-agent engine, where every problem is one call)."""
+    """The problems with an active output constraint of one run, in order, one at a time: (slot key
+    (agent, slot), the problem as a batch of one), recorded through the DMC team's problem hook."""
+    from mjdmc.control.protocol import controller_factory
     from mjdmc.run import simulate
 
-    recorded = []
-    original = MoveOptimizer.solve
-
-    def recording(self, error, lower, upper, rows_low=None, rows_high=None):
-        if rows_low is not None and (np.isfinite(rows_low).any() or np.isfinite(rows_high).any()):
-            recorded.append((id(self), self.model, error.copy(), lower, upper, rows_low.copy(), rows_high.copy()))
-        return original(self, error, lower, upper, rows_low, rows_high)
-
     scenario = ring_scenario(n, timestep, duration, scene)
-    MoveOptimizer.solve = recording
-    try:
-        simulate(replace(scenario, control=replace(scenario.control, engine="per_agent")))
-    finally:
-        MoveOptimizer.solve = original
+    recorded = []
+
+    def record(group, agents):
+        for p in range(group.batch.size):
+            recorded.append(((int(agents[group.agent[p]]), int(group.slot[p])), group.batch.take([p])))
+
+    def team_with_hook(scenario, scene):
+        team = controller_factory("dmc")(scenario, scene)
+        team.problem_hook = record
+        return team
+
+    build = build_scene(SceneConfig(starts=scenario.flown_starts(), obstacles=scenario.obstacles,
+                                    timestep=scenario.timestep))
+    simulate(scenario, controller=team_with_hook(scenario, build))
     return recorded
 
 
 def replay(problems: list, solver: str, cfg) -> np.ndarray:
-    """Time [s] of each recorded constrained axis problem solved by a fresh optimiser per (agent, axis)
-    with `solver`, in the recorded order."""
-    optimizers, times = {}, []
-    for key, model, error, lower, upper, low, high in problems:
-        opt = optimizers.get(key)
-        if opt is None:
-            opt = optimizers[key] = MoveOptimizer(model, cfg.input_constraint, cfg.barrier_weight, solver)
+    """Time [s] of each recorded constrained problem solved by the kernel with a fresh problem slot
+    per (agent, slot) using `solver`, in the recorded order."""
+    slots, times = {}, []
+    settings = cfg.kernel
+    for key, batch in problems:
+        slot = slots.get(key)
+        if slot is None:
+            slot = slots[key] = ProblemSlot(solver)
         tic = time.perf_counter()
-        opt.solve(error, lower, upper, low, high)
+        solve_moves(batch, [slot], settings)
         times.append(time.perf_counter() - tic)
     return np.array(times)
 
@@ -188,7 +192,7 @@ def run_bench(config: BenchConfig = BenchConfig(), progress=print) -> dict:
 
 def solver_table(problems: list, n: int, timestep: float) -> dict:
     """Replay the constrained problems through every installed backend (same problems, same order)."""
-    from mjdmc.control.dmc_config import DmcConfig
+    from mjdmc.control.dmc.config import DmcConfig
 
     cfg = DmcConfig()
     table = {"agents": n, "timestep_s": timestep, "problems": len(problems), "default": cfg.solver, "by_solver": {}}
@@ -224,9 +228,9 @@ def markdown(results: dict, command: str) -> str:
     sv = results.get("solvers")
     if sv and sv.get("by_solver"):
         lines += ["", f"Axis problems with an active output constraint, recorded in the {SOLVER_SCENE} "
-                      f"N = {sv['agents']} closed loop ({sv['problems']} problems) and replayed through `MoveOptimizer` with each "
+                      f"N = {sv['agents']} closed loop ({sv['problems']} problems) and replayed through the kernel with each "
                       f"installed qpsolvers backend. The default `{sv['default']}` is our persistent ProxSuite "
-                      "QP behind the verified active-set guess and the working set (`mjdmc.control.qp_backend`); "
+                      "QP behind the verified active-set guess and the working set (`mjdmc.control.optimization.qp_backend`); "
                       "the others get every QP through `qpsolvers.solve_qp`. Warnings = solver warnings "
                       "(inaccurate or iteration-limited solves).", "",
                   "| solver | median [µs] | p99 [µs] | vs default (median) | warnings |", "|---|---|---|---|---|"]

@@ -21,14 +21,14 @@ changes only what depends on N:
 from __future__ import annotations
 
 from dataclasses import replace
-from pathlib import Path
 
 import numpy as np
 
 from mjdmc.errors import ConfigError
+from mjdmc.resources import thesis_scenario
 from mjdmc.scenario import Scenario, load_scenario
 
-BASE = Path(__file__).resolve().parents[1] / "scenarios" / "thesis" / "case2.toml"
+BASE = thesis_scenario("case2")
 SLOT_SPACING = 2 * 7.5 * np.sin(np.pi / 4)  # [m], the thesis' 4-agent ring
 SCENES = {"crowded": 0.6, "spread": 0.8}  # start ring radius / formation radius
 

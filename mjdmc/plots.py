@@ -25,7 +25,7 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from mjdmc.control.linear_model import AXES
+from mjdmc.control.feedback.linear_model import AXES
 from mjdmc.sim.distances import pair_distances, surface_clearances
 
 FIGSIZE = (10.0, 7.0)  # [in]

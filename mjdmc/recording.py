@@ -38,7 +38,8 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
-from mjdmc.control.linear_model import AXES
+from mjdmc.control.feedback.linear_model import AXES
+from mjdmc.control.protocol import StepTelemetry
 from mjdmc.errors import ConfigError, MjdmcError
 from mjdmc.plant.state import AgentStates
 from mjdmc.sim.distances import pair_distances, surface_clearances
@@ -112,8 +113,10 @@ class RerunRecorder:
     """Streams a run to Rerun as it is simulated: to an .rrd file (`path`), a viewer
     it spawns (`spawn`), and/or a running viewer at `connect` (a gRPC URL)."""
 
-    def __init__(self, scene, team, safety_radius: float, limits: np.ndarray, path: Path | None = None,
-                 spawn: bool = False, connect: str | None = None, flush_every: int = DEFAULT_FLUSH_EVERY):
+    def __init__(self, scene, formation_slots: np.ndarray, safety_radius: float, limits: np.ndarray,
+                 path: Path | None = None, spawn: bool = False, connect: str | None = None,
+                 flush_every: int = DEFAULT_FLUSH_EVERY):
+        """`formation_slots` (N, 3): where the formation's slots are drawn [m]."""
         if path is None and not spawn and connect is None:
             raise ConfigError("rerun: expected a file path, spawn or a connect URL")
         if flush_every < 1:
@@ -129,7 +132,6 @@ class RerunRecorder:
             sinks.append(rr.GrpcSink(SPAWN_URL))
         self.rec.set_sinks(*sinks)
         self.rec.send_blueprint(blueprint())
-        self.team = team
         self.n = scene.n_agents
         self.limits = np.asarray(limits, dtype=float)
         self.flush_every = flush_every
@@ -140,9 +142,9 @@ class RerunRecorder:
         self._active = np.zeros((self.n, 3), dtype=bool)
         self._buffer: dict[str, list] = {k: [] for k in ("time", "position", "quat", "inputs", "euler", "solve",
                                                        "distance", "clearance", "predicted")}
-        self._log_static(scene, team, safety_radius)
+        self._log_static(scene, np.asarray(formation_slots, dtype=float), safety_radius)
 
-    def _log_static(self, scene, team, safety_radius: float) -> None:
+    def _log_static(self, scene, slots: np.ndarray, safety_radius: float) -> None:
         log = self.rec.log
         log("world/ground", rr.Boxes3D(centers=[[0, 0, -scene.quad.rest_height - 0.01]], half_sizes=[[60, 60, 0.01]],
                                        colors=[[90, 100, 110]], fill_mode="solid"), static=True)
@@ -151,8 +153,7 @@ class RerunRecorder:
             log("world/obstacles", rr.Ellipsoids3D(centers=scene.obstacle_centers, half_sizes=r,
                                                    colors=[[60, 180, 80]], fill_mode="solid",
                                                    labels=[f"O{k + 1}" for k in range(len(r))]), static=True)
-        slots = team.offsets - team.offsets.mean(axis=0) + scene.starts[:, :2].mean(axis=0)
-        log("world/formation", rr.Points3D(np.column_stack([slots, team.altitudes]), radii=0.15,
+        log("world/formation", rr.Points3D(slots, radii=0.15,
                                            colors=[[255, 255, 255]], labels=[f"slot {i + 1}" for i in range(self.n)]),
             static=True)
         rotors = scene.quad.rotor_positions
@@ -171,12 +172,14 @@ class RerunRecorder:
         log("plots/distance/safety", rr.SeriesLines(colors=[[200, 0, 0]], names=["2 r_s"]), static=True)
         log("plots/clearance/safety", rr.SeriesLines(colors=[[0, 160, 0]], names=["r_s"]), static=True)
 
-    def log_step(self, time: float, states: AgentStates, inputs: np.ndarray) -> None:
-        """Buffer one control step's sample (constraint events go out at once)."""
+    def log_step(self, time: float, states: AgentStates, inputs: np.ndarray,
+                 telemetry: StepTelemetry = StepTelemetry()) -> None:
+        """Buffer one control step's sample and the controller's telemetry of it (constraint events go
+        out at once; what the telemetry lacks is logged as NaN or not at all)."""
         rec = self.rec
         rec.set_time("sim_time", duration=time)
         pos = states.position
-        active = self.team.constraint_activity()
+        active = self._active if telemetry.constraint_active is None else telemetry.constraint_active
         for i, k in zip(*np.nonzero(active != self._active)):
             state = "on" if active[i, k] else "off"
             rec.log(f"events/constraints/Q{i + 1}", rr.TextLog(f"Q{i + 1} {AXES[k]} output constraint {state}",
@@ -188,10 +191,11 @@ class RerunRecorder:
         b["quat"].append(euler_to_quat_xyzw(states.euler))
         b["inputs"].append(np.array(inputs, dtype=float))
         b["euler"].append(states.euler.copy())
-        b["solve"].append(self.team.last_solve_times() * 1e3)
+        b["solve"].append(np.full((self.n, 4), np.nan) if telemetry.solve_time is None
+                          else telemetry.solve_time * 1e3)
         b["distance"].append(pair_distances(pos, self._i, self._j))
-        b["predicted"].append(np.array([np.column_stack([p.values[1::PREDICTION_STRIDE] for p in a.predictions[:3]])
-                                        for a in self.team.agents]))
+        if telemetry.predictions is not None:  # (N, 3, n_p) -> (N, points, 3)
+            b["predicted"].append(telemetry.predictions[:, :, ::PREDICTION_STRIDE].transpose(0, 2, 1))
         b["clearance"].append(surface_clearances(pos, self._centers, self._radii))
         if len(b["time"]) >= self.flush_every:
             self.flush()
@@ -212,9 +216,10 @@ class RerunRecorder:
             send(f"world/quad_{i + 1}", times,
                  rr.Transform3D.columns(translation=arr["position"][:, i], quaternion=arr["quat"][:, i]))
             send(f"world/trails/quad_{i + 1}", times, rr.Points3D.columns(positions=arr["position"][:, i]))
-            send(f"world/predictions/quad_{i + 1}", times,
-                 rr.LineStrips3D.columns(strips=list(arr["predicted"][:, i]), radii=np.full(steps, 0.01),
-                                         colors=np.tile([200, 200, 0], (steps, 1))))
+            if len(arr["predicted"]) == steps:
+                send(f"world/predictions/quad_{i + 1}", times,
+                     rr.LineStrips3D.columns(strips=list(arr["predicted"][:, i]), radii=np.full(steps, 0.01),
+                                             colors=np.tile([200, 200, 0], (steps, 1))))
             for k, axis in enumerate(AXES):
                 send(f"plots/input/{axis}/{q}", times, rr.Scalars.columns(scalars=arr["inputs"][:, i, k]))
                 send(f"plots/solve_time/{q}/{axis}", times, rr.Scalars.columns(scalars=arr["solve"][:, i, k]))

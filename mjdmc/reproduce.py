@@ -27,9 +27,9 @@ from pathlib import Path
 
 from mjdmc.errors import ConfigError, MjdmcError
 from mjdmc.output import atomic_output_dir
+from mjdmc.resources import scenarios_dir
 
-ROOT = Path(__file__).resolve().parents[1]
-THESIS_DIR = ROOT / "scenarios" / "thesis"
+THESIS_DIR = scenarios_dir() / "thesis"
 CONSENSUS_MATCH = 0.10  # relative difference [-] within which a consensus time counts as reproduced
 DOC_FIGURES = ("trajectories_2d", "distances")
 PERTURBED_RUNS = 2  # runs per scenario with jittered starts (seeds 1, 2, ...)

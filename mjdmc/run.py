@@ -10,9 +10,11 @@ Outputs of `write_outputs(folder, result)` (written atomically):
   `time` (T,) [s]; `position`, `velocity` (T, N, 3) [m, m/s] and `euler`
   (T, N, 3) [rad] from MuJoCo; `inputs` (T, N, 4) axis commands sent to the
   mixer (u_x, u_y [rad/s^2], u_z [N], u_psi [rad/s^2]); `rotor_forces`
-  (T, N, 4) [N]; `solve_time` (T, N, 4) computation time per agent and axis
-  [s]; `constraint_active` (T, N, 3) whether x, y, z carried an output
-  constraint;
+  (T, N, 4) [N]; from the controller's telemetry (`mjdmc.control.protocol`;
+  NaN / False where a controller reports nothing): `solve_time` (T, N, 4)
+  computation time per agent and axis [s], `constraint_active` (T, N, 3)
+  whether x, y, z carried an output constraint, `desired` (T, N, 4) the
+  desired (x, y, z, psi);
 - `scenario.json`: the resolved scenario (after overrides).
 """
 
@@ -27,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mjdmc.control.team import DistributedTeam, build_team
+from mjdmc.control.protocol import COUNTERS, StepTelemetry, TeamController, controller_factory, telemetry_of
 from mjdmc.output import atomic_output_dir, write_json
 from mjdmc.plant.scene import SceneConfig, build_scene
 from mjdmc.scenario import Scenario, load_scenario
@@ -54,48 +56,94 @@ class RunResult:
     scenario: Scenario
     metrics: dict
     trajectory: dict
-    team: DistributedTeam
+    team: TeamController
     simulation: Simulation
 
 
+class TelemetryLog:
+    """The controller's telemetry of every control step, as the time series of `timeseries.npz`."""
+
+    def __init__(self, n_agents: int):
+        self.n = n_agents
+        self.solve_time: list[np.ndarray] = []
+        self.constraint_active: list[np.ndarray] = []
+        self.desired: list[np.ndarray] = []
+        self.totals = {name: 0 for name in COUNTERS}
+        self.reported = set()
+
+    def append(self, report: StepTelemetry) -> None:
+        n = self.n
+        self.solve_time.append(np.full((n, 4), np.nan) if report.solve_time is None else report.solve_time)
+        self.constraint_active.append(np.zeros((n, 3), bool) if report.constraint_active is None
+                                      else report.constraint_active)
+        self.desired.append(np.full((n, 4), np.nan) if report.desired is None else report.desired)
+        for name, values in (report.counters or {}).items():
+            self.totals[name] += int(np.sum(values))
+            self.reported.add(name)
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        n = self.n
+        return {"solve_time": np.asarray(self.solve_time).reshape(-1, n, 4),
+                "constraint_active": np.asarray(self.constraint_active).reshape(-1, n, 3),
+                "desired": np.asarray(self.desired).reshape(-1, n, 4)}
+
+    def counters(self) -> dict[str, int | None]:
+        """Run totals of the controller's counters (None: the controller does not count it)."""
+        return {name: (self.totals[name] if name in self.reported else None) for name in COUNTERS}
+
+
+def formation_slots(scenario: Scenario, starts: np.ndarray) -> np.ndarray:
+    """(N, 3) where the formation would form if the team's centre stayed at the start centroid [m]
+    (the formation is leaderless: slots are relative to the team's centre)."""
+    n = len(starts)
+    offsets = scenario.formation.slot_offsets(n)
+    xy = offsets - offsets.mean(axis=0) + np.asarray(starts)[:, :2].mean(axis=0)
+    return np.column_stack([xy, scenario.formation.altitudes(n)])
+
+
 def simulate(scenario: Scenario, on_step: Callable[[], None] | None = None,
-             rerun_path: Path | None = None, rerun: RerunTarget | None = None) -> RunResult:
+             rerun_path: Path | None = None, rerun: RerunTarget | None = None,
+             controller: TeamController | None = None) -> RunResult:
     """Fly `scenario` in MuJoCo; deterministic for a given scenario.
 
     `on_step()` after each control step (progress); with `rerun_path` (or a
-    `rerun` target), the run is streamed to Rerun while it is simulated."""
+    `rerun` target), the run is streamed to Rerun while it is simulated.
+    The team is the registered controller `scenario.controller` (default: the
+    DMC team), or `controller` when given (any `TeamController`)."""
     if rerun is None and rerun_path is not None:
         rerun = RerunTarget(path=rerun_path)
     scene = build_scene(SceneConfig(starts=scenario.flown_starts(), obstacles=scenario.obstacles,
                                     timestep=scenario.timestep, safety_radius=scenario.avoidance.safety_radius))
-    team = build_team(scene.starts, np.array(scenario.adjacency), scenario.formation, scenario.control,
-                      scene.quad, scenario.avoidance, scene.obstacle_centers, scene.obstacle_radii)
+    team = controller if controller is not None else controller_factory(scenario.controller)(scenario, scene)
     sim = Simulation(scene, control_period=scenario.control.sample_time,
                      safety_distance=2 * scenario.avoidance.safety_radius)
     recorder = None
     if rerun is not None:
         from mjdmc.recording import RerunRecorder
 
-        recorder = RerunRecorder(scene, team, scenario.avoidance.safety_radius, scenario.control.limits.per_axis,
-                                 path=rerun.path, spawn=rerun.spawn, connect=rerun.connect)
-    active = []
+        recorder = RerunRecorder(scene, formation_slots(scenario, scene.starts), scenario.avoidance.safety_radius,
+                                 scenario.control.limits.per_axis, path=rerun.path, spawn=rerun.spawn,
+                                 connect=rerun.connect)
+    telemetry = TelemetryLog(scene.n_agents)
 
     def each_step(t, states, inputs):
-        active.append(team.constraint_activity())
+        report = telemetry_of(team)
+        telemetry.append(report)
         if recorder is not None:
-            recorder.log_step(t, states, inputs)
+            recorder.log_step(t, states, inputs, report)
         if on_step is not None:
             on_step()
 
     wall = time.perf_counter()
     trajectory = fly(sim, team, scenario.duration, each_step).arrays()
     wall = time.perf_counter() - wall
-    # (T, N, 4) from the agents' logs (N, 4, T)
-    trajectory["solve_time"] = np.array([a.log.solve_time for a in team.agents]).transpose(2, 0, 1)
-    trajectory["constraint_active"] = np.asarray(active)
+    trajectory.update(telemetry.arrays())
     if recorder is not None:
         recorder.close()
-    metrics = summarise(scenario.name, trajectory, sim, team, wall)
+    n = scene.n_agents
+    metrics = summarise(scenario.name, trajectory, sim, scenario.formation.slot_offsets(n),
+                        scenario.formation.altitudes(n), wall, telemetry.counters())
+    metrics["controller"] = scenario.controller
     metrics["seed"] = scenario.seed
     metrics["start_jitter_m"] = scenario.start_jitter
     return RunResult(scenario, metrics, trajectory, team, sim)

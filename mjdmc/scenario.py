@@ -5,6 +5,7 @@ in one line (`ConfigError`).  Schema (defaults are Table 6.1's):
 
     name = "case2"                 # required
     duration = 200.0               # simulated seconds, required
+    controller = "dmc"             # a registered controller (mjdmc.control.protocol)
     seed = 0                       # seeds the start jitter (the only randomness)
     start_jitter = 0.0             # [m] std. dev. of a random x-y offset of every start (0: none)
     description = "..."            # optional
@@ -18,9 +19,11 @@ in one line (`ConfigError`).  Schema (defaults are Table 6.1's):
     [formation]   shape = "ring" | "explicit", radius = 7.5, altitude = 15.0,
                   altitude_step = 0.0, offsets = [[dx, dy], ...] (explicit)
     [topology]    adjacency = N x N of 0/1 (a_ij = 1: i receives from j), required
-    [avoidance]   case = 0..4, safety_radius = 0.75, distance = r_a, directions = [...] (Case 2),
-                  evasion = [...] (Case 3), rule = "shape" | "side" (Cases 2, 4),
-                  evasion_floor = z [m] (Cases 1, 3; variants only)
+    [avoidance]   method = "none" | "case1" .. "case4" | a registered rule (case = 0..4 is an
+                  alias of "none", "case1" .. "case4"), safety_radius = 0.75, distance = r_a,
+                  directions = [...] (Case 2), evasion = [...] (Case 3),
+                  rule = "shape" | "side" (Cases 2, 4), evasion_floor = z [m] (Cases 1, 3; variants
+                  only), params = {...} (a registered rule's own parameters)
     [[agents]]    start = [x, y, z, psi]      (at least one)
     [[obstacles]] center = [x, y, z], radius = r
 
@@ -40,13 +43,14 @@ from typing import Any
 
 import numpy as np
 
-from mjdmc.control.avoidance import AvoidanceConfig
-from mjdmc.control.consensus import validate_adjacency
-from mjdmc.control.dmc_config import DmcConfig
-from mjdmc.control.formation import altitudes
-from mjdmc.control.limits import ControlLimits
-from mjdmc.control.linear_model import AXES
-from mjdmc.control.team import FormationConfig
+from mjdmc.control.avoidance import CASE_METHODS, AvoidanceConfig
+from mjdmc.control.dmc.config import DmcConfig
+from mjdmc.control.feedback.limits import ControlLimits
+from mjdmc.control.feedback.linear_model import AXES
+from mjdmc.control.multiagent.consensus import validate_adjacency
+from mjdmc.control.multiagent.formation import FormationConfig, altitudes
+from mjdmc.control.multiagent.team import dmc_controller  # noqa: F401  (registers the "dmc" controller)
+from mjdmc.control.protocol import controller_factory
 from mjdmc.errors import ConfigError
 from mjdmc.plant.scene import Obstacle
 
@@ -56,6 +60,7 @@ STRING = "a string"
 
 SCHEMA: dict[str, Any] = {
     "name": STRING, "duration": NUMBER, "seed": INTEGER, "start_jitter": NUMBER, "description": STRING,
+    "controller": STRING,
     "physics": {"timestep": NUMBER},
     "control": {"sample_time": NUMBER, "prediction_horizon": INTEGER, "control_horizon": INTEGER,
                 "move_suppression": "lambda", "setpoint_filter": NUMBER, "barrier_weight": NUMBER,
@@ -64,7 +69,7 @@ SCHEMA: dict[str, Any] = {
     "formation": {"shape": STRING, "radius": NUMBER, "altitude": NUMBER, "altitude_step": NUMBER,
                   "offsets": "pairs"},
     "topology": {"adjacency": "matrix"},
-    "avoidance": {"case": INTEGER, "safety_radius": NUMBER, "distance": NUMBER, "directions": "strings",
+    "avoidance": {"method": STRING, "case": INTEGER, "params": "table", "safety_radius": NUMBER, "distance": NUMBER, "directions": "strings",
                   "evasion": "integers", "rule": STRING, "evasion_floor": NUMBER},
     "agents": [{"start": "vector4"}],
     "obstacles": [{"center": "vector3", "radius": NUMBER}],
@@ -80,6 +85,7 @@ class Scenario:
         name: scenario name.
         starts: (x, y, z, psi) per agent [m, m, m, rad].
         adjacency: N x N, a_ij = 1 when i receives from j.
+        controller: the registered team controller that flies it (`mjdmc.control.protocol`).
         duration: simulated time [s]; timestep: physics step [s].
         seed: seeds the start jitter; recorded in the outputs.
         start_jitter: standard deviation [m] of a random x-y offset added to
@@ -90,6 +96,7 @@ class Scenario:
     name: str
     starts: tuple
     adjacency: tuple
+    controller: str = "dmc"
     formation: FormationConfig = FormationConfig()
     control: DmcConfig = field(default_factory=DmcConfig)
     avoidance: AvoidanceConfig = AvoidanceConfig()
@@ -147,6 +154,8 @@ def _check(path: str, kind: str, value) -> None:
         if not isinstance(value, list) or not all(isinstance(r, list) and all(_is_number(v) for v in r)
                                                   for r in value):
             fail("a list of rows of 0/1")
+    elif kind == "table" and not isinstance(value, dict):
+        fail("a table")
     elif kind == "strings" and not (isinstance(value, list) and all(isinstance(v, str) for v in value)):
         fail("a list of strings")
     elif kind == "integers" and not (isinstance(value, list) and all(
@@ -262,6 +271,14 @@ def scenario_from_tree(tree: dict) -> Scenario:
     formation.slot_offsets(n)  # validates shape, radius and offsets against n
     altitudes(n, formation.altitude, formation.altitude_step)
     av = dict(tree.get("avoidance", {}))
+    if "case" in av:
+        case = av.pop("case")
+        if case not in CASE_METHODS:
+            raise ConfigError(f"avoidance.case: expected one of {sorted(CASE_METHODS)}, got {case!r}")
+        if "method" in av and av["method"] != CASE_METHODS[case]:
+            raise ConfigError(f"avoidance.case: {case} contradicts avoidance.method = {av['method']!r} "
+                              f"(give one of them)")
+        av["method"] = CASE_METHODS[case]
     for key in ("directions", "evasion"):
         if key in av:
             av[key] = tuple(av[key])
@@ -272,7 +289,9 @@ def scenario_from_tree(tree: dict) -> Scenario:
         raise ConfigError(f"start_jitter: expected a number >= 0 [m], got {jitter}")
     obstacles = tuple(Obstacle(tuple(float(v) for v in o["center"]), float(o["radius"]))
                       for o in tree.get("obstacles", []))
-    return Scenario(name=tree["name"], starts=starts, adjacency=tuple(map(tuple, adjacency)),
+    controller = tree.get("controller", "dmc")
+    controller_factory(controller)  # validates the name
+    return Scenario(name=tree["name"], starts=starts, adjacency=tuple(map(tuple, adjacency)), controller=controller,
                     formation=formation, control=control, avoidance=avoidance, obstacles=obstacles,
                     duration=float(tree["duration"]), timestep=float(tree.get("physics", {}).get("timestep", 0.002)),
                     seed=int(tree.get("seed", 0)), start_jitter=jitter, description=tree.get("description", ""))

@@ -1,50 +1,58 @@
-"""The thesis' studies without avoidance (issue 3), derived from the scenario files.
+"""The thesis' studies without avoidance, derived from the scenario files.
 
 Each study is a file of `scenarios/thesis/` with avoidance switched off, so
 starts, topologies and the choices the thesis leaves open (docs/dmc.md) are
-written down once, in the TOML files.
+written down once, in the TOML files.  Nothing is read at import: `study`,
+`STUDY_NAMES` and the lazily loaded constants below.
 """
 
 from __future__ import annotations
 
 from dataclasses import replace
-from pathlib import Path
+from functools import lru_cache
 
 from mjdmc.run import simulate
 from mjdmc.scenario import Scenario, load_scenario
 
-THESIS_SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios" / "thesis"
-
-
-def without_avoidance(file: str, name: str) -> Scenario:
-    """`scenarios/thesis/<file>.toml` with avoidance case 0, renamed."""
-    scenario = load_scenario(THESIS_SCENARIOS / f"{file}.toml")
-    return replace(scenario, name=name, avoidance=replace(scenario.avoidance, case=0))
-
-
-STUDIES = {
-    "baseline": without_avoidance("baseline", "baseline"),
-    "strongly_connected": without_avoidance("case2_strongly_connected", "strongly_connected"),
-    "spanning_tree": without_avoidance("case2_spanning_tree", "spanning_tree"),
-    "3d_formation": without_avoidance("case2_3d_formation", "3d_formation"),
-    "5agents_a": without_avoidance("case2_5agents_a", "5agents_a"),
-    "5agents_b": without_avoidance("case2_5agents_b", "5agents_b"),
+#: study name -> the scenario file (scenarios/thesis/<file>.toml) it is derived from
+STUDY_FILES = {
+    "baseline": "baseline",
+    "strongly_connected": "case2_strongly_connected",
+    "spanning_tree": "case2_spanning_tree",
+    "3d_formation": "case2_3d_formation",
+    "5agents_a": "case2_5agents_a",
+    "5agents_b": "case2_5agents_b",
 }
+STUDY_NAMES = tuple(STUDY_FILES)
+#: lazily loaded constants: the thesis' starts and the adjacency matrices of the studies' graphs
+_CONSTANTS = {"THESIS_STARTS": ("baseline", "starts"), "RING": ("baseline", "adjacency"),
+              "STRONGLY_CONNECTED": ("strongly_connected", "adjacency"),
+              "SPANNING_TREE": ("spanning_tree", "adjacency"), "FIVE_A": ("5agents_a", "adjacency"),
+              "FIVE_B": ("5agents_b", "adjacency")}
 
-THESIS_STARTS = STUDIES["baseline"].starts
-RING = STUDIES["baseline"].adjacency
-STRONGLY_CONNECTED = STUDIES["strongly_connected"].adjacency
-SPANNING_TREE = STUDIES["spanning_tree"].adjacency
-FIVE_A = STUDIES["5agents_a"].adjacency
-FIVE_B = STUDIES["5agents_b"].adjacency
+
+@lru_cache(maxsize=None)
+def study(name: str) -> Scenario:
+    """The study `name` (one of `STUDY_NAMES`): its scenario file with avoidance off, renamed."""
+    from mjdmc.resources import thesis_scenario
+
+    scenario = load_scenario(thesis_scenario(STUDY_FILES[name]))
+    return replace(scenario, name=name, avoidance=replace(scenario.avoidance, method="none"))
 
 
-def run_study(study: Scenario) -> tuple[dict, dict, object]:
+def __getattr__(name: str):
+    if name in _CONSTANTS:
+        which, field = _CONSTANTS[name]
+        return getattr(study(which), field)
+    raise AttributeError(f"module 'mjdmc.studies' has no attribute {name!r}")
+
+
+def run_study(scenario: Scenario) -> tuple[dict, dict, object]:
     """Fly a study in MuJoCo; returns (metrics, trajectory arrays, team)."""
-    result = simulate(study)
+    result = simulate(scenario)
     return result.metrics, result.trajectory, result.team
 
 
-def variant(study: Scenario, **control_changes) -> Scenario:
+def variant(scenario: Scenario, **control_changes) -> Scenario:
     """The same study with some DmcConfig fields changed."""
-    return replace(study, control=replace(study.control, **control_changes))
+    return replace(scenario, control=replace(scenario.control, **control_changes))

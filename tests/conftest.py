@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from mjdmc.control.state_feedback import StateFeedback, design_feedback
+from mjdmc.control.feedback.state_feedback import StateFeedback, design_feedback
 from mjdmc.plant.quad import load_quad_params
 from mjdmc.plant.scene import Obstacle, SceneConfig, build_scene
 from mjdmc.sim.stepping import Simulation

@@ -3,11 +3,46 @@
 import numpy as np
 import pytest
 
-from mjdmc.control.avoidance import AgentAvoidance, AvoidanceConfig, shape_bounds
-from mjdmc.control.dmc_agent import output_rows
+from mjdmc.control.avoidance import AvoidanceConfig, Knowledge, OutputRows, RuleContext, avoidance_rule
+from mjdmc.control.avoidance.table_5_1 import shape_bounds
+from mjdmc.control.dmc.problems import move_problems
+from mjdmc.control.multiagent.network import Inbox
 from mjdmc.errors import ConfigError
 
 INF = np.inf
+
+
+class AgentAvoidance:
+    """One agent (index `index` of a team of `n` = 2) seen through a thesis rule: bounds (3,) per axis."""
+
+    def __init__(self, config, index, n_p, centers=None, radii=None, n=2):
+        self.index, self.n_p = index, n_p
+        self.centers = np.zeros((0, 3)) if centers is None else np.asarray(centers, float)
+        self.radii = np.zeros(0) if radii is None else np.asarray(radii, float)
+        config.validate(n)
+        self.rule = avoidance_rule(config.method).factory(config, RuleContext(n, n_p, 0.05, self.centers, self.radii))
+        self.active = np.zeros(3, dtype=bool)
+
+    def bounds(self, position, free, neighbours):
+        """(lower, upper), each (3, n_p): what the rule's rows bound on x, y, z over the horizon."""
+        neighbours = np.asarray(neighbours, float).reshape(-1, 3)
+        e = len(neighbours)
+        inbox = Inbox(np.zeros(e, dtype=int), np.arange(e) + 100, neighbours, np.zeros(e), np.zeros(e))
+        rows = self.rule.rows(Knowledge(np.array([self.index]), 0.0, np.asarray(position, float)[None],
+                                        np.zeros((1, 3)), np.asarray(free, float)[None], inbox, self.centers,
+                                        self.radii))
+        lower, upper = np.full((3, self.n_p), -INF), np.full((3, self.n_p), INF)
+        for w, first, last, lo, hi in zip(rows.weights, rows.first, rows.last, rows.lower, rows.upper):
+            assert np.count_nonzero(w) == 1 and w.max() == 1.0  # the thesis' rules bound one axis each
+            a = int(np.argmax(w))
+            lower[a, first - 1:last] = np.maximum(lower[a, first - 1:last], lo)
+            upper[a, first - 1:last] = np.minimum(upper[a, first - 1:last], hi)
+        self.active = np.isfinite(lower).any(axis=1) | np.isfinite(upper).any(axis=1)
+        return lower, upper
+
+
+def case(k, **kw):
+    return AvoidanceConfig(method=f"case{k}", **kw)
 
 
 @pytest.mark.parametrize("shape, s1, s2, xy, z", [
@@ -31,21 +66,21 @@ def _free(start, velocity, n=180, dt=0.05):
 
 
 def test_case_1_caps_z_by_the_evasive_value():
-    av = AgentAvoidance(AvoidanceConfig(1, distance=6.0), 0, 180)
+    av = AgentAvoidance(case(1, distance=6.0), 0, 180)
     pos = np.array([0.0, 0.0, 10.0])
     lower, upper = av.bounds(pos, _free(pos, [0, 0, 0]), np.array([[4.0, 0.0, 10.0], [20.0, 0, 0]]))
     np.testing.assert_allclose(upper[2], 10.0 - (6.0 - 4.0))  # (5.11)-(5.12)
     assert np.all(np.isinf(upper[:2])) and np.all(np.isinf(lower))
-    far = AgentAvoidance(AvoidanceConfig(1, distance=6.0), 0, 180)
+    far = AgentAvoidance(case(1, distance=6.0), 0, 180)
     lower, upper = far.bounds(pos, _free(pos, [0, 0, 0]), np.array([[7.0, 0.0, 10.0]]))
     assert np.all(np.isinf(upper)) and not far.active.any()
-    floored = AgentAvoidance(AvoidanceConfig(1, distance=6.0, evasion_floor=1.0), 0, 180)
+    floored = AgentAvoidance(case(1, distance=6.0, evasion_floor=1.0), 0, 180)
     _, upper = floored.bounds(np.zeros(3), _free(np.zeros(3), [0, 0, 0]), np.array([[3.0, 0.0, 0.0]]))
     np.testing.assert_allclose(upper[2], 1.0)
 
 
 def test_case_2_constrains_only_the_predetermined_axis_at_the_first_conflict():
-    av = AgentAvoidance(AvoidanceConfig(2, distance=7.0, directions=("x", "z")), 0, 180)
+    av = AgentAvoidance(case(2, distance=7.0, directions=("x", "z")), 0, 180)
     pos = np.array([0.0, 0.0, 15.0])
     free = _free(pos, [1.0, 0, 0])  # heading +x towards a neighbour at x = 12
     lower, upper = av.bounds(pos, free, np.array([[12.0, 0.0, 15.0]]))
@@ -55,8 +90,8 @@ def test_case_2_constrains_only_the_predetermined_axis_at_the_first_conflict():
 
 
 def test_case_3_holds_x_y_on_the_side_of_motion_and_evades_in_z():
-    up = AgentAvoidance(AvoidanceConfig(3, distance=5.0, evasion=(1, -1)), 0, 180)
-    down = AgentAvoidance(AvoidanceConfig(3, distance=5.0, evasion=(1, -1)), 1, 180)
+    up = AgentAvoidance(case(3, distance=5.0, evasion=(1, -1)), 0, 180)
+    down = AgentAvoidance(case(3, distance=5.0, evasion=(1, -1)), 1, 180)
     for av in (up, down):
         av.bounds(np.array([1.0, 2.0, 10.0]), _free([1.0, 2.0, 10.0], [0, 0, 0]), np.zeros((0, 3)))
     pos = np.array([1.5, 1.0, 10.0])  # moved +x and -y since the last step (Table 5.2)
@@ -71,7 +106,7 @@ def test_case_3_holds_x_y_on_the_side_of_motion_and_evades_in_z():
 
 def test_case_4_measures_to_the_sphere_surface_on_all_axes():
     centre, radius = np.array([[10.0, 0.0, 15.0]]), np.array([3.0])
-    av = AgentAvoidance(AvoidanceConfig(4, distance=3.0), 0, 180, centre, radius)
+    av = AgentAvoidance(case(4, distance=3.0), 0, 180, centre, radius)
     pos = np.array([0.0, 0.0, 15.0])
     free = _free(pos, [1.0, 0.0, 0.1])
     lower, upper = av.bounds(pos, free, np.zeros((0, 3)))
@@ -79,28 +114,63 @@ def test_case_4_measures_to_the_sphere_surface_on_all_axes():
     k1 = np.flatnonzero(clearance <= 3.0)[0]
     assert upper[0, 0] == pytest.approx(free[0, k1]) and upper[2, 0] == pytest.approx(free[2, k1])
     assert av.active[[0, 2]].all()
-    side = AgentAvoidance(AvoidanceConfig(4, distance=3.0, rule="side"), 0, 180, centre, radius)
+    side = AgentAvoidance(case(4, distance=3.0, rule="side"), 0, 180, centre, radius)
     lower, upper = side.bounds(pos, free, np.zeros((0, 3)))
     assert upper[0, 0] == pytest.approx(free[0, k1])  # west of the centre: no closer in +x
     assert lower[2, 0] == pytest.approx(free[2, 0])  # above the centre: no lower than now
 
 
+def _one_agent_problems(rows, G, free):
+    H = np.array([g.T @ g + np.eye(2) for g in G])
+    return move_problems(G, H, np.zeros((1, 4, G.shape[1])), free[None], -np.ones((1, 4)), np.ones((1, 4)), rows)
+
+
 def test_output_rows_are_5_4_and_5_5():
-    G = np.tril(np.ones((4, 2)))
-    free = np.array([0.0, 1.0, 2.0, 3.0])
-    low, high = output_rows(free, np.array([-INF, -INF, 0.5, 0.5]), np.full(4, 2.5))
-    for du in (np.array([0.2, -0.1]), np.array([1.0, 0.0]), np.array([-1.0, 0.0])):
-        pred = free + G @ du
+    """x_min <= free + G du <= x_max over the rows' steps becomes x_min - free <= G du <= x_max - free."""
+    G1 = np.tril(np.ones((4, 2)))
+    G = np.stack([G1, 2 * G1, 3 * G1, G1])
+    free = np.array([[0.0, 1.0, 2.0, 3.0]] * 4)
+    rows = OutputRows(np.array([0, 0]), np.array([[0.0, 1.0, 0.0], [0.0, 1.0, 0.0]]), np.array([1, 3]),
+                      np.array([4, 4]), np.array([-INF, 0.5]), np.array([2.5, INF]))
+    groups = _one_agent_problems(rows, G, free)
+    constrained = [g for g in groups if g.batch.rows is not None]
+    assert len(constrained) == 1 and constrained[0].slot.tolist() == [1]  # y only
+    batch = constrained[0].batch
+    np.testing.assert_array_equal(batch.rows.matrix[0], G[1])
+    for du in (np.array([0.2, -0.1]), np.array([1.0, 0.0]), np.array([-1.0, 0.0]), np.array([-0.3, 0.1])):
+        pred = free[1] + G[1] @ du
         expected = np.all(pred <= 2.5) and np.all(pred[2:] >= 0.5)
-        assert bool(np.all((G @ du <= high) & (G @ du >= low))) == expected
+        inside = np.all((G[1] @ du <= batch.rows.high[0]) & (G[1] @ du >= batch.rows.low[0]))
+        assert bool(inside) == expected
+
+
+def test_a_row_that_couples_axes_makes_one_problem_over_x_y_z():
+    """w . y_hat(k) = w . (free(k) + G(k) du): one problem over the stacked moves (du_x, du_y, du_z)."""
+    rng = np.random.default_rng(0)
+    G = np.stack([np.tril(rng.uniform(0.1, 1.0, (5, 2))) for _ in range(4)])
+    free = rng.normal(size=(4, 5))
+    w = np.array([0.6, -0.8, 0.0])
+    rows = OutputRows(np.array([0]), w[None], np.array([2]), np.array([4]), np.array([-1.0]), np.array([0.5]))
+    groups = _one_agent_problems(rows, G, free)
+    coupled = [g for g in groups if g.coupled]
+    assert len(coupled) == 1 and coupled[0].batch.n == 6
+    rest = sorted(s for g in groups if not g.coupled for s in g.slot.tolist())
+    assert rest == [3]  # psi alone
+    batch = coupled[0].batch
+    du = rng.normal(size=(3, 2))
+    predicted = np.array([free[a] + G[a] @ du[a] for a in range(3)])  # (3, 5)
+    value = w @ predicted[:, 1:4]
+    np.testing.assert_allclose(batch.rows.matrix[0] @ du.reshape(-1), value - w @ free[:3, 1:4], atol=1e-12)
+    np.testing.assert_allclose(batch.rows.low[0], -1.0 - w @ free[:3, 1:4])
+    np.testing.assert_allclose(batch.rows.high[0], 0.5 - w @ free[:3, 1:4])
 
 
 @pytest.mark.parametrize("config, message", [
-    (AvoidanceConfig(5), "avoidance.case"),
-    (AvoidanceConfig(2, distance=1.0), r"avoidance.distance: expected r_a > 2 r_s = 1.5, got 1.0"),
-    (AvoidanceConfig(2, directions=("x", "w")), "avoidance.directions: expected each of"),
-    (AvoidanceConfig(3, distance=5.0, evasion=(1, 0)), r"avoidance.evasion: expected \+1 or -1, got 0"),
-    (AvoidanceConfig(4, distance=3.0, rule="any"), "avoidance.rule"),
+    (AvoidanceConfig("case5"), "avoidance.method: expected 'none' or one of the registered rules"),
+    (case(2, distance=1.0), r"avoidance.distance: expected r_a > 2 r_s = 1.5, got 1.0"),
+    (case(2, directions=("x", "w")), "avoidance.directions: expected each of"),
+    (case(3, distance=5.0, evasion=(1, 0)), r"avoidance.evasion: expected \+1 or -1, got 0"),
+    (case(4, distance=3.0, rule="any"), "avoidance.rule"),
 ])
 def test_bad_avoidance_configuration(config, message):
     with pytest.raises(ConfigError, match=message):

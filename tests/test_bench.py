@@ -36,4 +36,4 @@ def test_ring_scene_is_the_documented_ring():
     assert a.sum(axis=1).tolist() == [2] * 5 and a[0, 4] == a[0, 1] == 1
     s = ring_scenario(8, 1 / 240, 2.0, "crowded")
     assert s.timestep == 1 / 240 and s.duration == 2.0 and len(s.starts) == 8
-    assert s.avoidance.case == 2 and s.avoidance.directions[:4] == ("x", "z", "y", "z")
+    assert s.avoidance.method == "case2" and s.avoidance.directions[:4] == ("x", "z", "y", "z")

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from mjdmc.control.hold import PositionHold
+from mjdmc.control.feedback.hold import PositionHold
 from mjdmc.sim.loop import fly
 
 

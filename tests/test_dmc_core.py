@@ -1,16 +1,34 @@
+from types import SimpleNamespace
+
 import numpy as np
 import pytest
 
-from mjdmc.control.consensus import (desired_from_neighbours, has_spanning_tree, information_step,
-                                     validate_adjacency)
-from mjdmc.control.dmc_config import DmcConfig
-from mjdmc.control.dynamic_matrix import AxisDmcModel, dynamic_matrix
-from mjdmc.control.formation import altitudes, relative_offsets, ring_offsets
-from mjdmc.control.optimizer import MoveOptimizer
-from mjdmc.control.prediction import FreeResponse
-from mjdmc.control.step_response import closed_loop, step_response
+from mjdmc.control.dmc.config import DmcConfig
+from mjdmc.control.dmc.dynamic_matrix import AxisDmcModel, dynamic_matrix
+from mjdmc.control.dmc.prediction import FreeResponses
+from mjdmc.control.feedback.step_response import closed_loop, step_response
+from mjdmc.control.multiagent.consensus import consensus_update, has_spanning_tree, validate_adjacency
+from mjdmc.control.multiagent.formation import altitudes, relative_offsets, ring_offsets
+from mjdmc.control.optimization.kernel import KernelSettings, ProblemSlot, solve_moves
+from mjdmc.control.optimization.problem import MoveBatch, Rows
 from mjdmc.errors import ConfigError
 from mjdmc.studies import FIVE_A, FIVE_B, RING, SPANNING_TREE, STRONGLY_CONNECTED
+
+
+class MoveOptimizer:
+    """One axis problem through the kernel (a batch of one), as the DMC poses it."""
+
+    def __init__(self, model, mode="barrier", barrier_weight=1.0):
+        self.model, self.settings, self.slot = model, KernelSettings(mode, barrier_weight), ProblemSlot()
+
+    def solve(self, error, lower, upper, low=None, high=None):
+        m = self.model
+        one = np.ones((1, m.n_u))
+        rows = None if low is None else Rows(m.G[None], np.asarray(low)[None], np.asarray(high)[None])
+        batch = MoveBatch(m.hessian[None], -(m.G.T @ error)[None], lower * one, upper * one, rows)
+        solution = solve_moves(batch, [self.slot], self.settings)
+        return SimpleNamespace(moves=solution.moves[0], status=solution.status[0], qp_calls=solution.qp_calls[0],
+                               relaxation=solution.relaxation[0])
 
 TOPOLOGIES = {"ring": RING, "strongly_connected": STRONGLY_CONNECTED, "spanning_tree": SPANNING_TREE,
               "5a": FIVE_A, "5b": FIVE_B}
@@ -116,13 +134,14 @@ def test_bad_dmc_configuration_is_rejected():
     with pytest.raises(ConfigError, match="control.solver: expected one of the installed"):
         DmcConfig(solver="no_such_solver")
     with pytest.raises(ConfigError, match="control.move_suppression"):
-        DmcConfig(move_suppression=0.5)  # fails when the axis model is built
         AxisDmcModel.build(np.ones(3), 1, 0.5)
     with pytest.raises(ConfigError, match="control.control_horizon"):
         DmcConfig(control_horizon=0)
     with pytest.raises(ConfigError, match="control.setpoint_filter"):
         DmcConfig(setpoint_filter=1.0)
-    with pytest.raises(ConfigError, match="topology.consensus"):
+    with pytest.raises(ConfigError, match="control.barrier_weight"):
+        DmcConfig(barrier_weight=-1.0)
+    with pytest.raises(ConfigError, match="control.consensus"):
         DmcConfig(consensus="mean")
     with pytest.raises(ConfigError, match="control.move_suppression: expected a number or a table"):
         DmcConfig(move_suppression={"x": 1.1})
@@ -134,14 +153,15 @@ def test_prediction_is_exact_on_the_linear_plant(x_axis):
     Acl, Bd = closed_loop(model, k, 0.05)
     s = np.zeros((4, 1))
     v = 0.0
-    pred = FreeResponse(g, 0.0)
+    pred = FreeResponses(np.stack([g] * 4), np.zeros((1, 4)))
+    one = np.array([0])
     rng = np.random.default_rng(2)
     for _ in range(100):
-        assert abs(pred.correct(s[0, 0])) < 1e-9
+        assert np.abs(pred.correct(one, np.full((1, 4), s[0, 0]))).max() < 1e-9
         move = rng.normal(scale=0.1)
         v += move
-        pred.apply(move)
-        pred.shift()
+        pred.apply(one, np.full((1, 4), move))
+        pred.shift(one)
         s = Acl @ s + Bd * v
 
 
@@ -172,8 +192,9 @@ def test_information_states_converge_for_every_topology(name):
     offsets = ring_offsets(n, 7.5)
     rel = relative_offsets(offsets)
     xi = np.random.default_rng(3).uniform(-10, 10, (n, 2))
+    receiver, sender = np.nonzero(a)
     for _ in range(int(300 / 0.05)):
-        xi = information_step(xi, a, rel, 0.05)
+        xi = consensus_update("information_state", xi, xi[sender], receiver, rel[receiver, sender], a.sum(1), 0.05)
     assert _formation_error(xi, offsets) < 1e-6
 
 
@@ -188,9 +209,9 @@ def test_desired_position_readings_converge_for_every_topology(name, reading):
     rel = relative_offsets(offsets)
     start = np.random.default_rng(4).uniform(-10, 10, (n, 2))
     x = start.copy()
+    receiver, sender = np.nonzero(a)
     for _ in range(20000):
-        desired = np.array([desired_from_neighbours(x[i], x[a[i] == 1], rel[i, a[i] == 1], reading, 0.05)
-                            for i in range(n)])
+        desired = consensus_update(reading, x, x[sender], receiver, rel[receiver, sender], a.sum(1), 0.05)
         x = x + 0.05 * (desired - x)
     assert _formation_error(x, offsets) < 1e-6
     for root in np.flatnonzero(a.sum(1) == 0):

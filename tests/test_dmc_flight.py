@@ -5,15 +5,15 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from mjdmc.control.linear_model import AXES
-from mjdmc.studies import STUDIES, run_study
+from mjdmc.control.feedback.linear_model import AXES
+from mjdmc.studies import run_study, study
 
 SMALL_ANGLE = 0.245  # [rad] the linear model's validity bound (Appendix C)
 
 
 @pytest.fixture(scope="module")
 def baseline():
-    return run_study(STUDIES["baseline"])
+    return run_study(study("baseline"))
 
 
 def pair_minimum(traj, i, j):
@@ -36,7 +36,7 @@ def test_baseline_takes_off_reaches_the_ring_at_15_m_and_reports_consensus(basel
 
 def test_commands_sent_to_the_mixer_stay_within_the_control_limits(baseline):
     metrics, traj, team = baseline
-    limits = team.agents[0].design.config.limits.per_axis
+    limits = team.config.limits.per_axis
     assert np.all(np.abs(traj["inputs"]) <= limits + 1e-9)
     assert metrics["max_abs_input"]["z"] > 0.9 * limits[2]  # the thrust limit is really reached
     assert metrics["saturated_rotor_commands"] == 0
@@ -53,15 +53,15 @@ def test_baseline_reproduces_the_q2_q3_conflict_and_the_physics_sees_it(baseline
 
 def test_solve_times_are_recorded_for_every_axis_and_step(baseline):
     metrics, traj, team = baseline
-    for agent in team.agents:
-        assert all(len(agent.log.solve_time[k]) == len(traj["time"]) for k in range(4))
+    assert traj["solve_time"].shape == traj["inputs"].shape  # (T, N, 4)
+    assert np.all(traj["solve_time"] > 0)
     for axis in AXES:
         stats = metrics["solve_time_ms"][axis]
         assert 0 < stats["p50"] <= stats["p99"]
 
 
 def test_spanning_tree_root_holds_and_the_others_form_the_ring_around_it():
-    metrics, traj, team = run_study(STUDIES["spanning_tree"])
+    metrics, traj, team = run_study(study("spanning_tree"))
     root = traj["position"][:, 0, :2]
     assert np.max(np.linalg.norm(root - root[0], axis=1)) < 0.5
     assert metrics["consensus_time_s"] is not None
@@ -71,12 +71,12 @@ def test_spanning_tree_root_holds_and_the_others_form_the_ring_around_it():
 
 
 def test_strongly_connected_topology_reaches_consensus():
-    metrics, _, _ = run_study(STUDIES["strongly_connected"])
+    metrics, _, _ = run_study(study("strongly_connected"))
     assert metrics["consensus_time_s"] is not None
 
 
 def test_3d_formation_stacks_altitudes_in_2_m_steps():
-    metrics, traj, _ = run_study(STUDIES["3d_formation"])
+    metrics, traj, _ = run_study(study("3d_formation"))
     np.testing.assert_allclose(traj["position"][-1, :, 2], [15, 17, 19, 21], atol=0.05)
     assert metrics["consensus_time_s"] is not None
     assert metrics["quad_contacts"] == 0  # thesis: no collision without avoidance
@@ -84,13 +84,13 @@ def test_3d_formation_stacks_altitudes_in_2_m_steps():
 
 @pytest.mark.parametrize("name", ["5agents_a", "5agents_b"])
 def test_five_agent_studies_reach_consensus(name):
-    metrics, _, _ = run_study(STUDIES[name])
+    metrics, _, _ = run_study(study(name))
     assert metrics["n_agents"] == 5
     assert metrics["consensus_time_s"] is not None
 
 
 def test_same_study_gives_the_same_trajectory():
-    short = replace(STUDIES["baseline"], duration=5.0)
+    short = replace(study("baseline"), duration=5.0)
     _, a, _ = run_study(short)
     _, b, _ = run_study(short)
     np.testing.assert_array_equal(a["position"], b["position"])
@@ -99,5 +99,5 @@ def test_same_study_gives_the_same_trajectory():
 
 def test_hard_bounds_mode_flies_within_the_limits():
     from mjdmc.studies import variant
-    metrics, traj, team = run_study(replace(variant(STUDIES["baseline"], input_constraint="hard"), duration=20.0))
-    assert np.all(np.abs(traj["inputs"]) <= team.agents[0].design.config.limits.per_axis + 1e-9)
+    metrics, traj, team = run_study(replace(variant(study("baseline"), input_constraint="hard"), duration=20.0))
+    assert np.all(np.abs(traj["inputs"]) <= team.config.limits.per_axis + 1e-9)

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from mjdmc.control.hold import PositionHold
-from mjdmc.control.step_response import step_response
+from mjdmc.control.feedback.hold import PositionHold
+from mjdmc.control.feedback.step_response import step_response
 from mjdmc.sim.loop import fly
 
 AXIS_INDEX = {"x": 0, "y": 1, "z": 2, "psi": 3}

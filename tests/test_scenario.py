@@ -27,7 +27,7 @@ def test_every_thesis_scenario_is_there_and_valid():
 
 def test_thesis_parameters_are_read_as_printed():
     s = load_scenario(THESIS / "case2.toml")
-    assert s.avoidance.case == 2 and s.avoidance.distance == 7.0 and s.avoidance.directions == ("x", "z", "y", "z")
+    assert s.avoidance.method == "case2" and s.avoidance.distance == 7.0 and s.avoidance.directions == ("x", "z", "y", "z")
     assert s.starts[1] == (-3.0, -7.0, 0.0, 0.1)
     assert s.control.move_suppression == {"x": 1.001, "y": 1.001, "z": 1.001, "psi": 1.001}
     lam = load_scenario(THESIS / "case2_lambda_z_1.1.toml").control.move_suppression

@@ -1,10 +1,10 @@
 import numpy as np
 import pytest
 
-from mjdmc.control.ackermann import ackermann
-from mjdmc.control.linear_model import AXES, axis_models, discretise
-from mjdmc.control.state_feedback import THESIS_POLES, design_feedback
-from mjdmc.control.step_response import closed_loop, step_response
+from mjdmc.control.feedback.ackermann import ackermann
+from mjdmc.control.feedback.linear_model import AXES, axis_models, discretise
+from mjdmc.control.feedback.state_feedback import THESIS_POLES, design_feedback
+from mjdmc.control.feedback.step_response import closed_loop, step_response
 from mjdmc.errors import ConfigError
 
 TABLE_6_1 = {

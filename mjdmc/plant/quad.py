@@ -15,9 +15,10 @@ import mujoco
 import numpy as np
 
 from mjdmc.errors import ConfigError
+from mjdmc.resources import quad_model
 
 #: The robot file shipped with the repository.
-DEFAULT_QUAD_XML = Path(__file__).resolve().parents[2] / "models" / "quad.xml"
+DEFAULT_QUAD_XML = quad_model()
 
 ROTOR_NAMES = ("rotor1", "rotor2", "rotor3", "rotor4")
 

@@ -39,9 +39,12 @@ class AgentStates:
 
     def agent(self, i: int) -> "AgentStates":
         """The state of agent i alone (arrays of one row)."""
-        rows = slice(i, i + 1)
-        return AgentStates(self.position[rows], self.velocity[rows], self.euler[rows],
-                           self.euler_rates[rows], self.body_rates[rows])
+        return self.take(slice(i, i + 1))
+
+    def take(self, agents) -> "AgentStates":
+        """The states of the agents `agents` (an index array or a slice)."""
+        return AgentStates(self.position[agents], self.velocity[agents], self.euler[agents],
+                           self.euler_rates[agents], self.body_rates[agents])
 
 
 def quat_to_euler(quat: np.ndarray) -> np.ndarray:

@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from mjdmc.control.base import TeamController
+from mjdmc.control.protocol import TeamController
 from mjdmc.errors import ConfigError
 from mjdmc.plant.state import AgentStates
 from mjdmc.sim.stepping import Simulation

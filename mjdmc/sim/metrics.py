@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from mjdmc.control.linear_model import AXES
+from mjdmc.control.feedback.linear_model import AXES
 
 DEFAULT_CONSENSUS_TOLERANCE = 0.05  # [m]
 
@@ -40,11 +40,14 @@ def consensus_time(time: np.ndarray, error: np.ndarray, tolerance: float = DEFAU
     return float(time[above[-1] + 1])
 
 
-def solve_time_stats(agents) -> dict[str, dict[str, float]]:
-    """Per axis: mean, p50, p99 of the per-step computation time [ms] over all agents."""
+def solve_time_stats(solve_time: np.ndarray) -> dict[str, dict[str, float]] | None:
+    """Per axis: mean, p50, p99 of the per-step computation time [ms] over all agents and steps,
+    from solve_time (T, N, 4) [s]; None if the controller reported none (NaN)."""
+    if solve_time.size == 0 or np.isnan(solve_time).all():
+        return None
     stats = {}
     for k, axis in enumerate(AXES):
-        samples = np.concatenate([np.asarray(a.log.solve_time[k]) for a in agents]) * 1e3
+        samples = solve_time[:, :, k].reshape(-1) * 1e3
         stats[axis] = {"mean": float(samples.mean()), "p50": float(np.percentile(samples, 50)),
                        "p99": float(np.percentile(samples, 99))}
     return stats
@@ -64,11 +67,14 @@ def flipped_agents(euler: np.ndarray) -> list[int]:
     return [int(i) + 1 for i in np.flatnonzero((np.abs(euler[:, :, :2]) > np.pi / 2).any(axis=(0, 2)))]
 
 
-def summarise(name: str, traj: dict, sim, team, wall_time: float,
-              tolerance: float = DEFAULT_CONSENSUS_TOLERANCE) -> dict:
-    """The metrics of one run (positions from MuJoCo's state, distances at physics rate)."""
+def summarise(name: str, traj: dict, sim, offsets: np.ndarray, altitudes: np.ndarray, wall_time: float,
+              counters: dict[str, int | None] | None = None, tolerance: float = DEFAULT_CONSENSUS_TOLERANCE) -> dict:
+    """The metrics of one run (positions from MuJoCo's state, distances at physics rate); `offsets`
+    (N, 2) and `altitudes` (N,) the formation's slots; `counters` the controller's run totals
+    (`mjdmc.control.protocol.COUNTERS`, None where it does not count)."""
+    counters = counters or {}
     duration = float(len(traj["time"]) * sim.control_period)
-    error = formation_error(traj["position"], team.offsets, team.altitudes)
+    error = formation_error(traj["position"], offsets, altitudes)
     dist = sim.distances
     euler, inputs = traj["euler"], traj["inputs"]
     return {
@@ -92,10 +98,10 @@ def summarise(name: str, traj: dict, sim, team, wall_time: float,
         "final_formation_error_m": float(error[-1]),
         "final_yaw_rad": euler[-1, :, 2].tolist(),
         "max_abs_input": {a: float(np.max(np.abs(inputs[:, :, k]))) for k, a in enumerate(AXES)},
-        "qp_failures": int(sum(a.log.softened for a in team.agents)),
-        "qp_inexact": int(sum(a.log.inexact for a in team.agents)),
+        "qp_failures": counters.get("softened"),
+        "qp_inexact": counters.get("inexact"),
         "saturated_rotor_commands": sim.saturated_rotor_commands,
-        "solve_time_ms": solve_time_stats(team.agents),
+        "solve_time_ms": solve_time_stats(traj["solve_time"]) if "solve_time" in traj else None,
         "wall_time_s": wall_time,
         "realtime_factor": duration / wall_time if wall_time > 0 else None,
     }

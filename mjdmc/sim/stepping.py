@@ -4,7 +4,7 @@ MuJoCo integrates at `scene.model.opt.timestep` (default 2 ms, semi-implicit
 Euler); the controllers run every `control_period` (delta = 0.05 s, Table
 6.1), which must be a whole number of physics steps.  Between two control
 instants the rotor forces stay constant (zero-order hold), which is the
-model `mjdmc.control.step_response` predicts with.
+model `mjdmc.control.feedback.step_response` predicts with.
 """
 
 from __future__ import annotations

@@ -8,8 +8,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from mjdmc.control.limits import ControlLimits
-from mjdmc.control.state_feedback import StateFeedback
+from mjdmc.control.feedback.limits import ControlLimits
+from mjdmc.control.feedback.state_feedback import StateFeedback
 from mjdmc.errors import ConfigError
 from mjdmc.plant.state import AgentStates
 

@@ -7,9 +7,38 @@ relative state from agent i to agent j used by consensus (4.3) is then
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from mjdmc.errors import ConfigError
+
+
+@dataclass(frozen=True)
+class FormationConfig:
+    """Formation slots: a ring of `radius` [m] (2.9)-(2.12) or explicit (N, 2) `offsets`
+    [m] relative to agent 1; agent i flies at altitude + (i - 1) altitude_step [m]."""
+
+    shape: str = "ring"
+    radius: float = 7.5
+    altitude: float = 15.0
+    altitude_step: float = 0.0
+    offsets: tuple[tuple[float, float], ...] | None = None
+
+    def slot_offsets(self, n_agents: int) -> np.ndarray:
+        """(N, 2) slot offsets o_i [m]."""
+        if self.shape == "ring":
+            return ring_offsets(n_agents, self.radius)
+        if self.shape == "explicit":
+            offsets = np.asarray(self.offsets, dtype=float)
+            if offsets.shape != (n_agents, 2):
+                raise ConfigError(f"formation.offsets: expected {n_agents} pairs [dx, dy], got shape {offsets.shape}")
+            return offsets
+        raise ConfigError(f"formation.shape: expected 'ring' or 'explicit', got {self.shape!r}")
+
+    def altitudes(self, n_agents: int) -> np.ndarray:
+        """(N,) preassigned altitudes z_d [m]."""
+        return altitudes(n_agents, self.altitude, self.altitude_step)
 
 
 def ring_offsets(n_agents: int, radius: float) -> np.ndarray:

@@ -2,7 +2,7 @@
 
 Adjacency: a_ij = 1 when agent i receives from agent j (2.2).
 
-Reading of (4.3) (BRIEF §4; docs/dmc.md).  (4.3) as printed assigns a
+Reading of (4.3) (docs/dmc.md).  (4.3) as printed assigns a
 consensus sum, times delta, to the inputs tau_phi, tau_theta, T_bar, tau_psi,
 yet the text says it "is used to determine the desired positions x_d, y_d,
 z_d, psi_d".  Three readings are implemented:
@@ -12,14 +12,14 @@ z_d, psi_d".  Three readings are implemented:
   one Euler step of the single-integrator consensus (2.6)-(2.8) from the
   current positions.  Flown in MuJoCo it reaches the thesis' 4-agent ring in
   ~109 s at 5 cm, against Table 6.2's 108-111 s, with tilt below 0.07 rad.
-* ``"normalised"`` (BRIEF §4 (b)):
+* ``"normalised"``:
       x_d,i = x_i + (1/d_i) sum_j a_ij (x_j - x_i - x_r,ij),
   the neighbours' average of where they say i should be: ~25 s to 5 cm and
   tilts near 1 rad with the thesis' DMC tuning.
-* ``"information_state"`` (BRIEF §4 (a)): each agent keeps an information
+* ``"information_state"``: each agent keeps an information
   state xi_i (x, y, psi), xi_i(0) = its start, updated with its
   neighbours' broadcast xi_j as xi_i <- xi_i + delta sum_j a_ij (xi_j - xi_i
-  - r_ij) (`information_step` for the whole team); x_d,i = xi_i.
+  - r_ij); x_d,i = xi_i.
 
 The fixed point of each is the formation, for every graph with a directed
 spanning tree (tests).  An agent with in-degree 0 (the root of a spanning tree) has no
@@ -75,25 +75,20 @@ def has_spanning_tree(adjacency: np.ndarray) -> bool:
 CONSENSUS_READINGS = ("euler_step", "normalised", "information_state")
 
 
-def desired_from_neighbours(own: np.ndarray, neighbours: np.ndarray, relative: np.ndarray,
-                            reading: str = "euler_step", dt: float = 0.05) -> np.ndarray:
-    """Desired position of one agent: own (k,), neighbours (d, k), relative (d, k) = x_r,ij.
+def consensus_update(reading: str, own: np.ndarray, received: np.ndarray, receiver: np.ndarray,
+                     relative: np.ndarray, degree: np.ndarray, dt: float) -> np.ndarray:
+    """(4.3) in `reading` for A agents at once, from the E messages they received.
 
-    "euler_step": own + dt sum_j (x_j - x_i - x_r,ij); "normalised": own + mean_j (...).
-    With no neighbour, `own`."""
-    if len(neighbours) == 0:
-        return own.copy()
-    disagreement = neighbours - own - relative
-    if reading == "euler_step":
-        return own + dt * np.sum(disagreement, axis=0)
+    own (A, k): each agent's own value (its position, or its information state); received (E, k):
+    the senders' values; receiver (E,): which of the A agents got each message; relative (E, k):
+    x_r,ij = o_j - o_i of each message's (receiver i, sender j); degree (A,): in-degrees d_i.
+
+    "euler_step" and "information_state": own + dt sum_j a_ij (x_j - x_i - x_r,ij);
+    "normalised": own + (1/d_i) sum_j a_ij (...).  An agent with no message keeps `own`."""
+    total = np.zeros_like(own)
+    np.add.at(total, receiver, received - own[receiver] - relative)
+    if reading in ("euler_step", "information_state"):
+        return own + dt * total
     if reading == "normalised":
-        return own + np.mean(disagreement, axis=0)
-    if reading == "information_state":  # own and neighbours are information states
-        return own + dt * np.sum(disagreement, axis=0)
-    raise ConfigError(f"topology.consensus: expected one of {CONSENSUS_READINGS}, got {reading!r}")
-
-
-def information_step(xi: np.ndarray, adjacency: np.ndarray, relative: np.ndarray, dt: float) -> np.ndarray:
-    """Reading (a): one step xi_i += dt sum_j a_ij (xi_j - xi_i - r_ij) for all agents; xi (N, k)."""
-    diff = xi[None, :, :] - xi[:, None, :] - relative
-    return xi + dt * np.einsum("ij,ijk->ik", adjacency, diff)
+        return own + total / np.maximum(degree, 1)[:, None]
+    raise ConfigError(f"control.consensus: expected one of {CONSENSUS_READINGS}, got {reading!r}")

@@ -6,10 +6,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from mjdmc.control.consensus import CONSENSUS_READINGS
-from mjdmc.control.limits import ControlLimits
-from mjdmc.control.linear_model import AXES
-from mjdmc.control.optimizer import INPUT_CONSTRAINT_MODES, check_solver
+from mjdmc.control.feedback.limits import ControlLimits
+from mjdmc.control.feedback.linear_model import AXES
+from mjdmc.control.multiagent.consensus import CONSENSUS_READINGS
+from mjdmc.control.optimization.kernel import INPUT_CONSTRAINT_MODES, KernelSettings, check_solver
 from mjdmc.errors import ConfigError
 
 
@@ -30,10 +30,11 @@ class DmcConfig:
         limits: whole-command bounds (Table 6.1).
         solver: qpsolvers backend name.
         input_constraint: "barrier" (5.6) or "hard" (plain-QP bounds).
-        consensus: reading of (4.3), see `mjdmc.control.consensus`.
-        engine: "batched" (all agents stepped together in arrays,
-            `mjdmc.control.batched`) or "per_agent" (one `DmcAgent.step`
-            per agent, the reference); the results agree to rounding.
+        consensus: reading of (4.3), see `mjdmc.control.multiagent.consensus`.
+        engine: "batched" (all agents stepped together, one kernel call per
+            problem shape) or "per_agent" (each agent stepped alone on its own
+            inbox); two ways of batching the same computation
+            (`mjdmc.control.multiagent.team`), with identical results.
     """
 
     sample_time: float = 0.05
@@ -69,7 +70,13 @@ class DmcConfig:
             raise ConfigError(f"control.input_constraint: expected one of {INPUT_CONSTRAINT_MODES}, "
                               f"got {self.input_constraint!r}")
         check_solver(self.solver)
+        KernelSettings(mode=self.input_constraint, barrier_weight=self.barrier_weight)  # validates mu
         if self.engine not in ENGINES:
             raise ConfigError(f"control.engine: expected one of {ENGINES}, got {self.engine!r}")
         if self.consensus not in CONSENSUS_READINGS:
-            raise ConfigError(f"topology.consensus: expected one of {CONSENSUS_READINGS}, got {self.consensus!r}")
+            raise ConfigError(f"control.consensus: expected one of {CONSENSUS_READINGS}, got {self.consensus!r}")
+
+    @property
+    def kernel(self) -> KernelSettings:
+        """How the move problems are solved (`mjdmc.control.optimization.kernel`)."""
+        return KernelSettings(mode=self.input_constraint, barrier_weight=self.barrier_weight)

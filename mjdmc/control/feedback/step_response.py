@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from mjdmc.control.linear_model import AxisModel, discretise
+from mjdmc.control.feedback.linear_model import AxisModel, discretise
 
 
 def closed_loop(model: AxisModel, gain: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:

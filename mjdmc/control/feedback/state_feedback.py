@@ -19,8 +19,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from mjdmc.control.ackermann import ackermann
-from mjdmc.control.linear_model import AXES, AxisModel, axis_models
+from mjdmc.control.feedback.ackermann import ackermann
+from mjdmc.control.feedback.linear_model import AXES, AxisModel, axis_models
 from mjdmc.errors import ConfigError
 from mjdmc.plant.state import AgentStates
 from mjdmc.plant.tilt import world_tilt
@@ -76,9 +76,10 @@ class StateFeedback:
         self.output_gain = np.array([design.gains[a][0] for a in AXES])
 
     def feedback(self, states: AgentStates) -> np.ndarray:
-        """(N, 4) feedback part u_f = -K s in axis order (x, y, z, psi)."""
+        """(N, 4) feedback part u_f = -K s in axis order (x, y, z, psi).  (Row by row, not a BLAS
+        product, so that an agent's u_f does not depend on how many agents are computed with it.)"""
         s = axis_states(states)
-        return np.column_stack([-(s[a] @ k) for a, k in zip(AXES, self._gains)])
+        return np.column_stack([-np.sum(s[a] * k, axis=1) for a, k in zip(AXES, self._gains)])
 
     def command(self, states: AgentStates, reference_input: np.ndarray | None = None) -> np.ndarray:
         """(N, 4) axis inputs u = u_f + v."""
