@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 export MUJOCO_GL ?= disable
 
-.PHONY: demo test test-slow reproduce bench bench-quick clean
+.PHONY: demo test test-slow check-wheel reproduce bench bench-quick clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -33,6 +33,10 @@ test: $(STAMP)
 
 test-slow: $(STAMP)
 	$(BIN)/python -m pytest -q -m slow
+
+# a non-editable wheel in a fresh venv flies thesis/case2 from outside the checkout
+check-wheel:
+	PYTHON=$(PYTHON) tools/check_wheel.sh
 
 clean:
 	rm -rf $(VENV) out .pytest_cache

@@ -179,7 +179,7 @@ class RerunRecorder:
         rec = self.rec
         rec.set_time("sim_time", duration=time)
         pos = states.position
-        active = self._active if telemetry.constraint_active is None else telemetry.constraint_active
+        active = self._active if telemetry.constraint_active is None else np.array(telemetry.constraint_active)
         for i, k in zip(*np.nonzero(active != self._active)):
             state = "on" if active[i, k] else "off"
             rec.log(f"events/constraints/Q{i + 1}", rr.TextLog(f"Q{i + 1} {AXES[k]} output constraint {state}",

@@ -49,6 +49,5 @@ def resolve_scenario(text: str | Path) -> Path:
     shipped = scenarios_dir() / (name if name.endswith(".toml") else f"{name}.toml")
     if ".." not in Path(name).parts and not Path(name).is_absolute() and shipped.is_file():
         return shipped
-    known = sorted(str(p.relative_to(scenarios_dir()).with_suffix("")) for p in scenarios_dir().rglob("*.toml"))
-    raise ConfigError(f"scenario: no file {str(text)!r} and no shipped scenario of that name "
-                      f"(shipped: {', '.join(known)})")
+    raise ConfigError(f"scenario: file not found: {text} (nor a shipped scenario of that name, "
+                      f"such as thesis/case2: `mjdmc list`)")

@@ -73,10 +73,10 @@ class TelemetryLog:
 
     def append(self, report: StepTelemetry) -> None:
         n = self.n
-        self.solve_time.append(np.full((n, 4), np.nan) if report.solve_time is None else report.solve_time)
+        self.solve_time.append(np.full((n, 4), np.nan) if report.solve_time is None else np.array(report.solve_time))
         self.constraint_active.append(np.zeros((n, 3), bool) if report.constraint_active is None
-                                      else report.constraint_active)
-        self.desired.append(np.full((n, 4), np.nan) if report.desired is None else report.desired)
+                                      else np.array(report.constraint_active))
+        self.desired.append(np.full((n, 4), np.nan) if report.desired is None else np.array(report.desired))
         for name, values in (report.counters or {}).items():
             self.totals[name] += int(np.sum(values))
             self.reported.add(name)

@@ -53,6 +53,7 @@ from mjdmc.control.multiagent.team import dmc_controller  # noqa: F401  (registe
 from mjdmc.control.protocol import controller_factory
 from mjdmc.errors import ConfigError
 from mjdmc.plant.scene import Obstacle
+from mjdmc.resources import resolve_scenario
 
 NUMBER = "a number"
 INTEGER = "an integer"
@@ -194,6 +195,21 @@ def validate_tree(tree: dict) -> None:
             _check(key, spec, value)
 
 
+def normalise_aliases(tree: dict) -> None:
+    """`avoidance.case = k` (0..4) is an alias of `avoidance.method = "none" | "case1" .. "case4"`:
+    replaced in place (an error if the file gives both and they differ)."""
+    av = tree.get("avoidance")
+    if not isinstance(av, dict) or "case" not in av:
+        return
+    case = av.pop("case")
+    if isinstance(case, bool) or case not in CASE_METHODS:
+        raise ConfigError(f"avoidance.case: expected one of {sorted(CASE_METHODS)}, got {case!r}")
+    if "method" in av and av["method"] != CASE_METHODS[case]:
+        raise ConfigError(f"avoidance.case: {case} contradicts avoidance.method = {av['method']!r} "
+                          f"(give one of them)")
+    av["method"] = CASE_METHODS[case]
+
+
 def parse_override(text: str) -> tuple[list[str], Any]:
     """`a.b.2=value` -> (["a", "b", "2"], parsed TOML value; a bare word is a string)."""
     if "=" not in text:
@@ -238,8 +254,9 @@ def apply_override(tree: dict, parts: list[str], value) -> None:
 
 
 def load_scenario(path: Path | str, overrides: list[str] = ()) -> Scenario:
-    """Read, override and validate a scenario file."""
-    path = Path(path)
+    """Read, override and validate a scenario file: a path, or the name of a shipped scenario such as
+    `thesis/case2` (`mjdmc.resources.resolve_scenario`)."""
+    path = resolve_scenario(path)
     if not path.is_file():
         raise ConfigError(f"scenario: file not found: {path}")
     try:
@@ -247,14 +264,22 @@ def load_scenario(path: Path | str, overrides: list[str] = ()) -> Scenario:
     except tomllib.TOMLDecodeError as err:
         raise ConfigError(f"scenario: invalid TOML in {path}: {err}") from None
     tree = copy.deepcopy(tree)
+    normalise_aliases(tree)
     for text in overrides:
-        apply_override(tree, *parse_override(text))
+        parts, value = parse_override(text)
+        if parts == ["avoidance", "case"]:  # the alias, so that an override wins over the file's method
+            probe = {"avoidance": {"case": value}}
+            normalise_aliases(probe)
+            parts, value = ["avoidance", "method"], probe["avoidance"]["method"]
+        apply_override(tree, parts, value)
     return scenario_from_tree(tree)
 
 
 def scenario_from_tree(tree: dict) -> Scenario:
     """Build a validated `Scenario` from a parsed TOML tree."""
     validate_tree(tree)
+    tree = copy.deepcopy(tree)
+    normalise_aliases(tree)
     starts = tuple(tuple(float(v) for v in a["start"]) for a in tree["agents"])
     n = len(starts)
     if not tree["duration"] > 0:
@@ -271,14 +296,6 @@ def scenario_from_tree(tree: dict) -> Scenario:
     formation.slot_offsets(n)  # validates shape, radius and offsets against n
     altitudes(n, formation.altitude, formation.altitude_step)
     av = dict(tree.get("avoidance", {}))
-    if "case" in av:
-        case = av.pop("case")
-        if case not in CASE_METHODS:
-            raise ConfigError(f"avoidance.case: expected one of {sorted(CASE_METHODS)}, got {case!r}")
-        if "method" in av and av["method"] != CASE_METHODS[case]:
-            raise ConfigError(f"avoidance.case: {case} contradicts avoidance.method = {av['method']!r} "
-                              f"(give one of them)")
-        av["method"] = CASE_METHODS[case]
     for key in ("directions", "evasion"):
         if key in av:
             av[key] = tuple(av[key])

@@ -71,7 +71,7 @@ BASE = (THESIS / "case2.toml").read_text()
      "topology.adjacency: the graph has no directed spanning tree"),
     (lambda t: t.replace('directions = ["x", "z", "y", "z"]', 'directions = ["x", "z", "y"]'),
      r"avoidance.directions: expected one direction per agent \(4\), got 3"),
-    (lambda t: t.replace("case = 2", "case = 3").replace('directions = ["x", "z", "y", "z"]', "evasion = [1, -1]"),
+    (lambda t: t.replace('method = "case2"', 'method = "case3"').replace('directions = ["x", "z", "y", "z"]', "evasion = [1, -1]"),
      r"avoidance.evasion: expected one of \+1/-1 per agent \(4\), got 2"),
     (lambda t: t + '\n[[obstacles]]\ncenter = [2.0, 1.0, 1.0]\nradius = 2.0\n',
      r"agents.1.start \[2.0, 1.0, 0.0\] is inside obstacles.1"),

@@ -15,16 +15,12 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Protocol, runtime_checkable
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
 from mjdmc.errors import ConfigError
 from mjdmc.plant.state import AgentStates
-
-if TYPE_CHECKING:  # annotations only
-    from mjdmc.plant.scene import Scene
-    from mjdmc.scenario import Scenario
 
 COUNTERS = ("softened", "inexact", "qp_calls", "newton_iterations")
 
@@ -62,7 +58,8 @@ def telemetry_of(controller: TeamController) -> StepTelemetry:
     return report() if callable(report) else StepTelemetry()
 
 
-ControllerFactory = Callable[["Scenario", "Scene"], TeamController]
+#: factory(scenario: mjdmc.scenario.Scenario, scene: mjdmc.plant.scene.Scene) -> TeamController
+ControllerFactory = Callable[[Any, Any], TeamController]
 _CONTROLLERS: dict[str, ControllerFactory] = {}
 
 

@@ -27,15 +27,12 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Protocol
+from typing import Any, Protocol
 
 import numpy as np
 
 from mjdmc.control.multiagent.network import Inbox
 from mjdmc.errors import ConfigError
-
-if TYPE_CHECKING:  # annotations only
-    from mjdmc.control.avoidance.config import AvoidanceConfig
 
 
 @dataclass(frozen=True)
@@ -117,8 +114,10 @@ class AvoidanceRule(Protocol):
     def rows(self, knowledge: Knowledge) -> OutputRows: ...
 
 
-RuleFactory = Callable[["AvoidanceConfig", RuleContext], AvoidanceRule]
-RuleValidator = Callable[["AvoidanceConfig", int], None]
+#: factory(config: mjdmc.control.avoidance.AvoidanceConfig, context) -> AvoidanceRule
+RuleFactory = Callable[[Any, RuleContext], AvoidanceRule]
+#: validate(config: AvoidanceConfig, n_agents) raises ConfigError for a configuration the rule cannot fly
+RuleValidator = Callable[[Any, int], None]
 
 
 @dataclass(frozen=True)

@@ -50,26 +50,26 @@ class ProblemGroup:
         return np.repeat(self.agent, 3), np.tile(np.arange(3), P), moves[:, ::n_u][:, :3].reshape(-1)
 
 
-def _axis_bounds(rows: OutputRows, n_agents: int, n_p: int) -> dict[tuple[int, int], tuple[np.ndarray, np.ndarray]]:
-    """Per (agent, axis) with a finite bound: (x_min (n_p,), x_max (n_p,)) from one-axis rows."""
+def _axis_bounds(rows: OutputRows, n_agents: int, n_p: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """From one-axis rows: (agent (K,), axis (K,), x_min (K, n_p), x_max (K, n_p)) for every (agent,
+    axis) with a finite bound; the tightest bound wherever several rows meet."""
     axis = np.abs(rows.weights).argmax(axis=1)
     scale = rows.weights[np.arange(len(rows)), axis]
     low = np.where(scale > 0, rows.lower, rows.upper) / scale
     high = np.where(scale > 0, rows.upper, rows.lower) / scale
+    lo, hi = np.full((n_agents, 3, n_p), -np.inf), np.full((n_agents, 3, n_p), np.inf)
     whole = (rows.first == 1) & (rows.last == n_p)
     lo_c, hi_c = np.full((n_agents, 3), -np.inf), np.full((n_agents, 3), np.inf)
     np.maximum.at(lo_c, (rows.agent[whole], axis[whole]), low[whole])
     np.minimum.at(hi_c, (rows.agent[whole], axis[whole]), high[whole])
-    bounds = {}
-    for i, a in zip(*np.nonzero(np.isfinite(lo_c) | np.isfinite(hi_c))):
-        bounds[(int(i), int(a))] = (np.full(n_p, lo_c[i, a]), np.full(n_p, hi_c[i, a]))
+    lo[:], hi[:] = lo_c[:, :, None], hi_c[:, :, None]
     for r in np.flatnonzero(~whole):
-        key = (int(rows.agent[r]), int(axis[r]))
-        lo, hi = bounds.setdefault(key, (np.full(n_p, -np.inf), np.full(n_p, np.inf)))
         steps = slice(rows.first[r] - 1, rows.last[r])
-        lo[steps] = np.maximum(lo[steps], low[r])
-        hi[steps] = np.minimum(hi[steps], high[r])
-    return bounds
+        i, a = rows.agent[r], axis[r]
+        lo[i, a, steps] = np.maximum(lo[i, a, steps], low[r])
+        hi[i, a, steps] = np.minimum(hi[i, a, steps], high[r])
+    agent, which = np.nonzero(np.isfinite(lo).any(axis=2) | np.isfinite(hi).any(axis=2))
+    return agent, which, lo[agent, which], hi[agent, which]
 
 
 def _coupled_group(agents: np.ndarray, rows: OutputRows, G: np.ndarray, H: np.ndarray, c: np.ndarray,
@@ -104,9 +104,10 @@ def move_problems(G: np.ndarray, H: np.ndarray, error: np.ndarray, free: np.ndar
     """The problem groups of A agents: G (4, n_p, n_u), H (4, n_u, n_u), error and free (A, 4, n_p),
     rate bounds lower, upper (A, 4), the rule's rows (or None)."""
     A, n_p, n_u = len(error), G.shape[1], G.shape[2]
-    c = -np.einsum("akp,kpn->akn", error, G)  # (A, 4, n_u): -G' e per axis
+    # (A, 4, n_u): -G' e per axis, one small product per agent and axis (the same for any A)
+    c = -np.matmul(error[:, :, None, :], G[None])[:, :, 0, :]
     alone = np.ones((A, 4), dtype=bool)  # (agent, axis) problems of their own
-    constrained: dict[tuple[int, int], tuple[np.ndarray, np.ndarray]] = {}
+    constrained = None
     groups = []
     if rows is not None and len(rows):
         coupling = (rows.weights != 0).sum(axis=1) > 1
@@ -119,12 +120,10 @@ def move_problems(G: np.ndarray, H: np.ndarray, error: np.ndarray, free: np.ndar
             part = OutputRows(*(getattr(rows, f)[aligned] for f in
                                 ("agent", "weights", "first", "last", "lower", "upper")))
             constrained = _axis_bounds(part, A, n_p)
-    if constrained:
-        keys = list(constrained)
-        i_, k_ = np.array(keys).T
-        low = np.array([constrained[key][0] for key in keys]) - free[i_, k_]
-        high = np.array([constrained[key][1] for key in keys]) - free[i_, k_]
-        one = np.ones((len(keys), n_u))
+    if constrained is not None and len(constrained[0]):
+        i_, k_, x_min, x_max = constrained
+        low, high = x_min - free[i_, k_], x_max - free[i_, k_]  # (5.4)-(5.5)
+        one = np.ones((len(i_), n_u))
         groups.append(ProblemGroup(MoveBatch(H[k_], c[i_, k_], lower[i_, k_, None] * one, upper[i_, k_, None] * one,
                                              Rows(G[k_], low, high)),
                                    i_, k_))

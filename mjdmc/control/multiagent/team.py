@@ -104,9 +104,9 @@ class DmcTeam:
         return command
 
     def telemetry(self) -> StepTelemetry:
-        return StepTelemetry(solve_time=self._solve_time.copy(), constraint_active=self._active.copy(),
-                             desired=self.desired.copy(), predictions=self.predictions.values[:, :3, 1:].copy(),
-                             counters={k: v.copy() for k, v in self._counters.items()})
+        """The last step's telemetry (arrays valid until the next `compute`)."""
+        return StepTelemetry(solve_time=self._solve_time, constraint_active=self._active, desired=self.desired,
+                             predictions=self.predictions.values[:, :3, 1:], counters=self._counters)
 
     # -- one step of the agents `agents` -----------------------------------------------
     def broadcasts(self, time_now: float, states: AgentStates) -> Broadcasts:
@@ -141,8 +141,7 @@ class DmcTeam:
             t0 = time.perf_counter()
             if self.problem_hook is not None and group.batch.rows is not None:
                 self.problem_hook(group, agents)
-            slots = [self._slot(int(agents[a]), int(s)) for a, s in zip(group.agent, group.slot)]
-            solution = solve_moves(group.batch, slots, self.kernel)
+            solution = solve_moves(group.batch, _Slots(self, agents[group.agent], group.slot), self.kernel)
             a, k, first = group.first_moves(solution.moves)
             moves[a, k] = first
             team_index = agents[group.agent]
@@ -194,12 +193,26 @@ class DmcTeam:
         desired[np.ix_(roots, [0, 1, 3])] = self.start[np.ix_(agents[roots], [0, 1, 3])]
         return desired
 
-    def _slot(self, agent: int, slot: int) -> ProblemSlot:
+    def slot(self, agent: int, slot: int) -> ProblemSlot:
+        """The persistent solvers of agent `agent`'s problem slot `slot` (made when first needed)."""
         key = (agent, slot)
         found = self._slots.get(key)
         if found is None:
             found = self._slots[key] = ProblemSlot(self.config.solver)
         return found
+
+
+class _Slots:
+    """The problem slots of a kernel call, looked up only for the problems that need a solver."""
+
+    def __init__(self, team: DmcTeam, agents: np.ndarray, slots: np.ndarray):
+        self.team, self.agents, self.slots = team, agents, slots
+
+    def __len__(self) -> int:
+        return len(self.agents)
+
+    def __getitem__(self, p: int) -> ProblemSlot:
+        return self.team.slot(int(self.agents[p]), int(self.slots[p]))
 
 
 def build_team(starts: np.ndarray, adjacency, formation: FormationConfig, config: DmcConfig, quad: QuadParams,

@@ -48,9 +48,9 @@ def _check(Hinv, unconstrained, C, low, high, rows, sides) -> tuple[np.ndarray, 
     idx = np.arange(P)[:, None]
     A = C[idx, rows] * sides[:, :, None]  # (P, q, n)
     b = np.where(sides > 0, high[idx, rows], -low[idx, rows])  # (P, q)
-    HA = np.einsum("pij,pkj->pik", Hinv, A)  # H^-1 A'  (P, n, q)
-    M = np.einsum("pki,pij->pkj", A, HA)  # (P, q, q)
-    residual = np.einsum("pki,pi->pk", A, unconstrained) - b
+    HA = np.matmul(Hinv, A.transpose(0, 2, 1))  # H^-1 A'  (P, n, q)
+    M = np.matmul(A, HA)  # (P, q, q)
+    residual = rows_times(A, unconstrained) - b
     with np.errstate(divide="ignore", invalid="ignore"):
         if M.shape[1] == 1:
             multipliers = residual / M[:, :, 0]
@@ -63,10 +63,10 @@ def _check(Hinv, unconstrained, C, low, high, rows, sides) -> tuple[np.ndarray, 
                     multipliers[p] = np.linalg.solve(M[p], residual[p])
                 except np.linalg.LinAlgError:
                     pass
-        x = unconstrained - np.einsum("pik,pk->pi", HA, multipliers)
+        x = unconstrained - rows_times(HA, multipliers)
         passed = np.isfinite(x).all(axis=1) & np.isfinite(multipliers).all(axis=1)
         passed &= (multipliers >= -DUAL_TOLERANCE).all(axis=1)
-        passed &= (np.abs(np.einsum("pki,pi->pk", A, x) - b) <= ROW_TOLERANCE).all(axis=1)
+        passed &= (np.abs(rows_times(A, x) - b) <= ROW_TOLERANCE).all(axis=1)
         passed &= rows_satisfied(rows_times(C, x), low, high, ROW_TOLERANCE)
     return x, passed
 
@@ -112,7 +112,7 @@ def verified_solution(H: np.ndarray, g: np.ndarray, C: np.ndarray, low: np.ndarr
     todo = np.flatnonzero(~solved)
     if len(todo):
         Ht, Ct = Hinv[todo], C[todo]
-        metric = np.sqrt(np.einsum("pki,pij,pkj->pk", Ct, Ht, Ct))
+        metric = np.sqrt(np.sum(np.matmul(Ct, Ht) * Ct, axis=2))  # sqrt(C_r H^-1 C_r')
         with np.errstate(divide="ignore", invalid="ignore"):
             scaled = np.where(violation[todo] > 0, violation[todo] / np.where(metric > 0, metric, np.inf), -np.inf)
         k = np.arange(len(todo))[:, None]

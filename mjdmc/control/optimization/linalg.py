@@ -45,5 +45,5 @@ def solve(A: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 def rows_times(C: np.ndarray, x: np.ndarray) -> np.ndarray:
-    """C x for a stack of row matrices: (B, m, n), (B, n) -> (B, m)."""
-    return np.einsum("bki,bi->bk", C, x)
+    """C x for a stack of row matrices: (B, m, n), (B, n) -> (B, m) (one product per problem)."""
+    return np.matmul(C, x[:, :, None])[:, :, 0]

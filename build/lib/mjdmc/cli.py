@@ -1,0 +1,170 @@
+"""Command line: `mjdmc run SCENARIO.toml`, `mjdmc reproduce`, `mjdmc bench`.
+
+Exit codes: 0 success, 2 bad input (one line naming the field), 1 runtime failure.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from mjdmc.errors import ConfigError, MjdmcError
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="mjdmc", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+    run = sub.add_parser("run", help="fly a scenario file headless and write its outputs")
+    run.add_argument("scenario", type=Path, help="scenario file (TOML)")
+    run.add_argument("--out", type=Path, help="output folder (default out/<scenario name>)")
+    run.add_argument("--duration", type=float, help="override the simulated seconds")
+    run.add_argument("--seed", type=int, help="override the seed")
+    run.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY.PATH=VALUE",
+                     help="override a scenario key (repeatable); list items by 1-based number")
+    run.add_argument("--rerun", type=Path, metavar="PATH.rrd", help="stream the run to a Rerun recording")
+    run.add_argument("--spawn", action="store_true", help="stream the run to a Rerun viewer started for it")
+    run.add_argument("--connect", metavar="URL",
+                     help="stream the run to a running Rerun viewer (e.g. rerun+http://127.0.0.1:9876/proxy)")
+    run.add_argument("--plots", action="store_true", help="write the thesis' figure set (PNG) in the output folder")
+    run.add_argument("--quiet", action="store_true", help="no progress bar or summary")
+    rep = sub.add_parser("reproduce", help="fly every thesis scenario and write REPORT.md beside the thesis")
+    rep.add_argument("--out", type=Path, default=Path("out") / "reproduction", help="output folder")
+    rep.add_argument("--jobs", type=int, default=2, help="parallel processes (default 2)")
+    rep.add_argument("--only", nargs="+", metavar="NAME", help="only these scenarios of scenarios/thesis/")
+    rep.add_argument("--duration", type=float, help="override every scenario's simulated seconds (short checks)")
+    rep.add_argument("--perturbed", type=int, default=2,
+                     help="extra runs per scenario with jittered starts, to measure robustness (default 2)")
+    rep.add_argument("--jitter", type=float, default=0.001, help="their start offsets' standard deviation [m]")
+    rep.add_argument("--doc", type=Path, metavar="PATH.md",
+                     help="also write the report there, with figures copied beside it")
+    bench = sub.add_parser("bench", help="measure solver, controller and closed-loop speed (BENCHMARKS.md)")
+    bench.add_argument("--quick", action="store_true", help="2 s runs, one repeat, 240 Hz only (under a minute)")
+    bench.add_argument("--agents", type=int, nargs="+", metavar="N", help="team sizes (default 4 16 64)")
+    bench.add_argument("--duration", type=float, help="simulated seconds per run (default 10)")
+    bench.add_argument("--scene", dest="scenes", nargs="+", choices=["crowded", "spread"],
+                       help="benchmark rings (default both; see mjdmc.bench_scene)")
+    bench.add_argument("--repeats", type=int, help="runs per measurement, the median is reported (default 3)")
+    bench.add_argument("--json", type=Path, default=Path("out") / "bench.json", help="results file")
+    bench.add_argument("--markdown", type=Path, metavar="BENCHMARKS.md",
+                       help="write the table between the bench markers of this file")
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = _parser().parse_args(argv)
+    try:
+        if args.command == "run":
+            return _run(args)
+        if args.command == "reproduce":
+            return _reproduce(args)
+        if args.command == "bench":
+            return _bench(args, argv)
+    except ConfigError as err:
+        print(f"mjdmc: error: {err}", file=sys.stderr)
+        return 2
+    except MjdmcError as err:
+        print(f"mjdmc: failed: {err}", file=sys.stderr)
+        return 1
+    return 0
+
+
+def _run(args) -> int:
+    from mjdmc.run import RerunTarget, load_scenario, simulate, write_outputs
+
+    overrides = list(args.overrides)
+    if args.duration is not None:
+        overrides.append(f"duration={args.duration!r}")
+    if args.seed is not None:
+        overrides.append(f"seed={args.seed}")
+    scenario = load_scenario(args.scenario, overrides)
+    out = args.out if args.out is not None else Path("out") / scenario.name
+    steps = int(round(scenario.duration / scenario.control.sample_time))
+    from tqdm import tqdm
+
+    rerun_tmp = None
+    if args.rerun is not None:
+        args.rerun.parent.mkdir(parents=True, exist_ok=True)
+        rerun_tmp = args.rerun.with_name(f".{args.rerun.name}.partial")
+    target = None
+    if rerun_tmp is not None or args.spawn or args.connect is not None:
+        target = RerunTarget(path=rerun_tmp, spawn=args.spawn, connect=args.connect)
+    try:
+        with tqdm(total=steps, desc=scenario.name, unit="step", disable=args.quiet or None, leave=False) as bar:
+            result = simulate(scenario, on_step=bar.update, rerun=target)
+        write_outputs(out, result, plots=args.plots)
+    except BaseException:
+        if rerun_tmp is not None:
+            rerun_tmp.unlink(missing_ok=True)
+        raise
+    if rerun_tmp is not None:
+        rerun_tmp.replace(args.rerun)  # the recording appears only when complete
+    if not args.quiet:
+        print(summary_table(result.metrics))
+        print(f"wrote {out}/metrics.json, {out}/timeseries.npz, {out}/scenario.json"
+              + (", figures *.png" if args.plots else "")
+              + (f" and {args.rerun} (open with: {_rerun_viewer()} {args.rerun})" if args.rerun else ""))
+    return 0
+
+
+def _rerun_viewer() -> str:
+    """How to call the Rerun viewer installed with rerun-sdk: `rerun` if on PATH, else its full path."""
+    import shutil
+
+    if shutil.which("rerun"):
+        return "rerun"
+    beside = Path(sys.executable).parent / "rerun"
+    return str(beside) if beside.exists() else "rerun"
+
+
+def _reproduce(args) -> int:
+    from mjdmc.reproduce import reproduce
+
+    results = reproduce(args.out, jobs=args.jobs, only=args.only, duration=args.duration, doc=args.doc,
+                        perturbed=args.perturbed, jitter=args.jitter)
+    failed = [n for n, m in results.items() if "error" in m]
+    print(f"wrote {args.out}/REPORT.md ({len(results)} scenarios" + (f", {len(failed)} failed" if failed else "")
+          + ")" + (f" and {args.doc}" if args.doc else ""))
+    if failed:
+        print(f"mjdmc: failed: {', '.join(failed)} (see {args.out}/REPORT.md)", file=sys.stderr)
+        return 1
+    return 0
+
+
+def _bench(args, argv) -> int:
+    import json
+
+    from mjdmc.bench import QUICK, BenchConfig, markdown, run_bench, update_markdown, with_overrides
+
+    config = with_overrides(QUICK if args.quick else BenchConfig(), args.agents, args.duration, args.repeats,
+                            args.scenes)
+    results = run_bench(config)
+    results["command"] = "mjdmc " + " ".join(argv if argv is not None else sys.argv[1:])
+    args.json.parent.mkdir(parents=True, exist_ok=True)
+    args.json.write_text(json.dumps(results, indent=2) + "\n")
+    section = markdown(results, results["command"])
+    if args.markdown is not None:
+        update_markdown(args.markdown, section)
+    print(section)
+    return 0
+
+
+def summary_table(metrics: dict) -> str:
+    """The scalar metrics as an aligned two-column table."""
+    rows = [(k, v) for k, v in metrics.items() if not isinstance(v, dict)]
+    rows += [(f"solve_time_ms.{a}", f"mean {s['mean']:.3f}  p50 {s['p50']:.3f}  p99 {s['p99']:.3f}")
+             for a, s in metrics.get("solve_time_ms", {}).items()]
+    width = max(len(k) for k, _ in rows)
+    return "\n".join(f"{k:<{width}}  {_fmt(v)}" for k, v in rows)
+
+
+def _fmt(v) -> str:
+    if isinstance(v, float):
+        return f"{v:.4g}"
+    if isinstance(v, list):
+        return "[" + ", ".join(_fmt(x) for x in v) + "]"
+    return "null" if v is None else str(v)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

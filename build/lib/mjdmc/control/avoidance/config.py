@@ -1,0 +1,63 @@
+"""Configuration of collision and obstacle avoidance: which rule, and its distances."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from mjdmc.control.avoidance.rules import avoidance_rule
+from mjdmc.errors import ConfigError
+
+#: the thesis' cases by number: the scenario key `avoidance.case` is an alias of `avoidance.method`
+CASE_METHODS = {0: "none", 1: "case1", 2: "case2", 3: "case3", 4: "case4"}
+
+
+@dataclass(frozen=True)
+class AvoidanceConfig:
+    """Which avoidance rule, and its parameters.
+
+    Attributes:
+        method: "none" or a registered rule (`mjdmc.control.avoidance.rules`): the thesis'
+            "case1" .. "case4" (Algorithms 1-4) or one registered by the user.
+        safety_radius: r_s [m]; the pair safety distance is 2 r_s.
+        distance: avoidance distance r_a [m], > 2 r_s.
+        directions: Case 2, one of "x", "y", "z" per agent.
+        evasion: Case 3, +1 (up) or -1 (down) per agent.
+        rule: Cases 2 and 4, how a bound's side is chosen: "shape" (the
+            thesis' Table 5.1: against the predicted motion) or "side"
+            (our variant: against the other body, i.e. the agent may not
+            come closer along that axis but may always move away).
+        evasion_floor: Cases 1 and 3, our variant: z_max of (5.12)/(5.14)
+            is never set below this altitude [m] (None: the thesis, no floor).
+        params: further parameters of a user's rule (a TOML table; the rule validates them).
+    """
+
+    method: str = "none"
+    safety_radius: float = 0.75
+    distance: float = 7.0
+    directions: tuple[str, ...] | None = None
+    evasion: tuple[int, ...] | None = None
+    rule: str = "shape"
+    evasion_floor: float | None = None
+    params: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def enabled(self) -> bool:
+        return self.method != "none"
+
+    def validate(self, n_agents: int) -> None:
+        """Raise `ConfigError` (naming the dotted key) unless this configuration can fly n_agents."""
+        if not isinstance(self.method, str):
+            raise ConfigError(f"avoidance.method: expected a string, got {self.method!r}")
+        if not (np.isfinite(self.safety_radius) and self.safety_radius > 0):
+            raise ConfigError(f"avoidance.safety_radius: expected a positive number, got {self.safety_radius}")
+        if not self.enabled:
+            return
+        spec = avoidance_rule(self.method)
+        if not (np.isfinite(self.distance) and self.distance > 2 * self.safety_radius):
+            raise ConfigError(f"avoidance.distance: expected r_a > 2 r_s = {2 * self.safety_radius}, "
+                              f"got {self.distance}")
+        if spec.validate is not None:
+            spec.validate(self, n_agents)

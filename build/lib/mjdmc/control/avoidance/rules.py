@@ -1,0 +1,160 @@
+"""Avoidance rules as plug-ins: what an agent knows in, linear rows on its predicted outputs out.
+
+A rule turns what a set of agents know at one control step (`Knowledge`:
+each agent's own position and prediction, the messages it received, the
+static obstacles) into `OutputRows`: rows
+
+    lower <= w . y_hat(t + k) <= upper,   k = first .. last,
+
+on the agent's predicted positions y_hat = (x, y, z) over the horizon,
+y_hat(t + k) = free(k) + (G du)(k) (the thesis' (5.4)-(5.5) when w is a unit
+vector).  The DMC turns rows that bound one axis into that axis' output
+constraints and, when a rule couples axes, solves x, y and z together
+(`mjdmc.control.dmc.problems`).  The same rule object serves one agent or the
+whole team (its inputs are arrays over the agents being stepped), so the
+per-agent and the batched engines share it.
+
+A new rule is one factory and one registration, from any module:
+
+    @register_avoidance_rule("mine", validate=check_mine)
+    def make_mine(config: AvoidanceConfig, context: RuleContext) -> AvoidanceRule: ...
+
+and a scenario selects it with `[avoidance] method = "mine"` (its own
+parameters under `[avoidance.params]`); see docs/extending.md.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any, Protocol
+
+import numpy as np
+
+from mjdmc.control.multiagent.network import Inbox
+from mjdmc.errors import ConfigError
+
+
+@dataclass(frozen=True)
+class RuleContext:
+    """What a rule may know when it is built: team size, horizon n_p [steps], sample time [s],
+    the static sphere obstacles (centres (M, 3) [m], radii (M,) [m])."""
+
+    n_agents: int
+    horizon: int
+    sample_time: float
+    obstacle_centers: np.ndarray
+    obstacle_radii: np.ndarray
+
+
+@dataclass(frozen=True)
+class Knowledge:
+    """What A agents (team indices `agents`) know at time `time` [s]: their measured positions (A, 3)
+    [m] and velocities (A, 3) [m/s], their corrected free predictions (A, 3, n_p) of x, y, z over the
+    horizon (4.14), the messages they received (`inbox.receiver` indexes the A agents), and the
+    obstacles."""
+
+    agents: np.ndarray
+    time: float
+    position: np.ndarray
+    velocity: np.ndarray
+    prediction: np.ndarray
+    inbox: Inbox
+    obstacle_centers: np.ndarray
+    obstacle_radii: np.ndarray
+
+    @property
+    def size(self) -> int:
+        return len(self.agents)
+
+
+@dataclass(frozen=True)
+class OutputRows:
+    """R rows lower <= weights . y_hat(t + k) <= upper for k = first .. last (1-based horizon steps,
+    inclusive); `agent` (R,) indexes the A agents of the `Knowledge`; weights (R, 3) on (x, y, z)."""
+
+    agent: np.ndarray
+    weights: np.ndarray
+    first: np.ndarray
+    last: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.agent)
+
+    @classmethod
+    def none(cls) -> "OutputRows":
+        z = np.zeros(0)
+        return cls(z.astype(int), np.zeros((0, 3)), z.astype(int), z.astype(int), z, z)
+
+    @classmethod
+    def axis_bounds(cls, lower: np.ndarray, upper: np.ndarray, horizon: int) -> "OutputRows":
+        """Rows from per-agent axis bounds (A, 3), constant over the whole horizon (+-inf: no row)."""
+        agent, axis = np.nonzero(np.isfinite(lower) | np.isfinite(upper))
+        weights = np.zeros((len(agent), 3))
+        weights[np.arange(len(agent)), axis] = 1.0
+        ones = np.ones(len(agent), dtype=int)
+        return cls(agent, weights, ones, ones * horizon, lower[agent, axis], upper[agent, axis])
+
+    @classmethod
+    def concatenate(cls, parts: list["OutputRows"]) -> "OutputRows":
+        if not parts:
+            return cls.none()
+        return cls(*(np.concatenate([getattr(p, f) for p in parts]) for f in
+                     ("agent", "weights", "first", "last", "lower", "upper")))
+
+
+class AvoidanceRule(Protocol):
+    """An avoidance rule for a team; `wants_predictions`: whether the agents must broadcast their
+    predicted trajectories (`Inbox.prediction`)."""
+
+    wants_predictions: bool
+
+    def rows(self, knowledge: Knowledge) -> OutputRows: ...
+
+
+#: factory(config: mjdmc.control.avoidance.AvoidanceConfig, context) -> AvoidanceRule
+RuleFactory = Callable[[Any, RuleContext], AvoidanceRule]
+#: validate(config: AvoidanceConfig, n_agents) raises ConfigError for a configuration the rule cannot fly
+RuleValidator = Callable[[Any, int], None]
+
+
+@dataclass(frozen=True)
+class RuleSpec:
+    """A registered rule: its name, factory and the check of its configuration for n agents."""
+
+    name: str
+    factory: RuleFactory
+    validate: RuleValidator | None = None
+
+
+_RULES: dict[str, RuleSpec] = {}
+
+
+def register_avoidance_rule(name: str, factory: RuleFactory | None = None, *, validate: RuleValidator | None = None,
+                            replace: bool = False):
+    """Register `factory` as avoidance rule `name` (usable as a decorator).  `validate(config,
+    n_agents)` raises `ConfigError` for a configuration the rule cannot fly."""
+    if not isinstance(name, str) or not name.isidentifier() or name == "none":
+        raise ConfigError(f"avoidance rule name: expected an identifier other than 'none', got {name!r}")
+
+    def register(f: RuleFactory) -> RuleFactory:
+        if name in _RULES and not replace:
+            raise ConfigError(f"avoidance rule {name!r} is registered already (pass replace=True)")
+        _RULES[name] = RuleSpec(name, f, validate)
+        return f
+
+    return register if factory is None else register(factory)
+
+
+def avoidance_rule(name: str) -> RuleSpec:
+    """The registered rule `name` (ConfigError naming `avoidance.method` if there is none)."""
+    if name not in _RULES:
+        raise ConfigError(f"avoidance.method: expected 'none' or one of the registered rules "
+                          f"{sorted(_RULES)}, got {name!r}")
+    return _RULES[name]
+
+
+def avoidance_rule_names() -> list[str]:
+    return sorted(_RULES)

@@ -1,0 +1,213 @@
+"""The thesis' conditional output constraints, Cases 1-4 (Chapter 5.1, 5.4), as avoidance rules.
+
+Each agent turns its own prediction, its position, and what it knows of
+others (its in-neighbours' messages; the static obstacles) into bounds on
+its predicted x, y, z outputs over the whole horizon,
+
+    lower[a] <= x_hat_a(t + k) = free_a(k) + (G_a du_a)(k) <= upper[a],
+
+i.e. (5.4)-(5.5) with x_max = upper, x_min = lower (+-inf where inactive).
+Rules registered here (`[avoidance] method`, or the alias `case = 1..4`):
+
+- "case1" (Algorithm 1): actual distance r (5.1) to a neighbour <= r_a:
+  z_e = r_a - r (5.11), z_max = z_i - z_e (5.12); z only.  (The closest
+  neighbour sets z_e.)
+- "case2" (Algorithm 2): predicted distance r_p (5.2) <= r_a anywhere on the
+  horizon: in the agent's one predetermined direction, the shape rule of
+  Table 5.1 with sigma_1 = the predicted output at the earliest such step
+  and sigma_2 = at the end of the horizon.
+- "case3" (Algorithm 3): actual distance r <= r_a: x and y held at the
+  current position on the side the agent is moving to (Table 5.2, from the
+  previous and current positions; no bound on an axis with no motion); z
+  evasion z_min = z_i + z_e (5.13, agents with evasion +1) or z_max = z_i -
+  z_e (5.14, evasion -1), with the complementary z_max = +inf resp. z_min =
+  0.  Algorithm 3's "(??)" is read as (5.13)/(5.14).
+- "case4" (Algorithm 4): predicted distance to an obstacle's *surface*,
+  |x_hat - c| - R <= r_a: Table 5.1 on every axis x, y, z.
+
+Several neighbours or obstacles combine by taking the tightest bound.  The
+predicted positions are the corrected free responses (Algorithms 2 and 4,
+step 4: the prediction after (4.14), before the new moves); neighbours are
+at the positions their messages carry (5.2).  Every rule works on arrays of
+(agent, neighbour) or (agent, obstacle) pairs, for one agent or a team.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from mjdmc.control.avoidance.rules import Knowledge, OutputRows, RuleContext, register_avoidance_rule
+from mjdmc.control.avoidance.table_5_1 import shape_bounds_array
+from mjdmc.errors import ConfigError
+
+DIRECTIONS = ("x", "y", "z")
+RULES = ("shape", "side")
+
+
+def _check_rule(config, n_agents: int) -> None:
+    if config.rule not in RULES:
+        raise ConfigError(f"avoidance.rule: expected one of {RULES}, got {config.rule!r}")
+
+
+def _check_floor(config, n_agents: int) -> None:
+    if config.evasion_floor is not None and not (np.isfinite(config.evasion_floor) and config.evasion_floor >= 0):
+        raise ConfigError(f"avoidance.evasion_floor: expected a number >= 0, got {config.evasion_floor}")
+
+
+def _check_case2(config, n_agents: int) -> None:
+    _check_rule(config, n_agents)
+    if config.directions is None or len(config.directions) != n_agents:
+        got = "none" if config.directions is None else len(config.directions)
+        raise ConfigError(f"avoidance.directions: expected one direction per agent ({n_agents}), got {got}")
+    bad = [d for d in config.directions if d not in DIRECTIONS]
+    if bad:
+        raise ConfigError(f"avoidance.directions: expected each of {DIRECTIONS}, got {bad[0]!r}")
+
+
+def _check_case3(config, n_agents: int) -> None:
+    _check_floor(config, n_agents)
+    if config.evasion is None or len(config.evasion) != n_agents:
+        got = "none" if config.evasion is None else len(config.evasion)
+        raise ConfigError(f"avoidance.evasion: expected one of +1/-1 per agent ({n_agents}), got {got}")
+    bad = [e for e in config.evasion if e not in (1, -1)]
+    if bad:
+        raise ConfigError(f"avoidance.evasion: expected +1 or -1, got {bad[0]!r}")
+
+
+def _open_bounds(size: int) -> tuple[np.ndarray, np.ndarray]:
+    return np.full((size, 3), -np.inf), np.full((size, 3), np.inf)
+
+
+def _nearest_within(knowledge: Knowledge, r_a: float) -> np.ndarray:
+    """(A,) the actual distance (5.1) to the closest neighbour within r_a (inf: none)."""
+    inbox = knowledge.inbox
+    r = np.linalg.norm(inbox.position - knowledge.position[inbox.receiver], axis=1)
+    closest = np.full(knowledge.size, np.inf)
+    np.minimum.at(closest, inbox.receiver, np.where(r <= r_a, r, np.inf))
+    return closest
+
+
+def _first_conflict_bounds(distance: np.ndarray, along: np.ndarray, other: np.ndarray, axis: np.ndarray,
+                           r_a: float, side_rule: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Table 5.1 (or the "side" variant) for E (agent, other body, axis) rows: distance (E, n_p) to the
+    other body over the horizon, the agent's prediction along the axis (E, n_p), the other body's
+    coordinate on it (E,).  Returns (rows in conflict (E,) bool, lower, upper) for those rows."""
+    near = distance <= r_a
+    hit = near.any(axis=1)
+    rows = np.flatnonzero(hit)
+    k1 = near[rows].argmax(axis=1)  # the earliest step of the conflict
+    sigma1 = along[rows, k1]
+    if side_rule:
+        # no closer to the other body along the axis than the nearer of now and sigma_1
+        # (the nearer, so that a prediction moving away cannot ratchet the bound outwards)
+        now = along[rows, 0]
+        beyond = sigma1 >= other[rows]
+        low = np.where(beyond, np.minimum(sigma1, now), -np.inf)
+        high = np.where(beyond, np.inf, np.maximum(sigma1, now))
+    else:
+        low, high = shape_bounds_array(sigma1, along[rows, -1], axis[rows] == 2)
+    return rows, low, high
+
+
+class Case1:
+    """(5.11)-(5.12): a neighbour within r_a caps z at z_i - z_e."""
+
+    wants_predictions = False
+
+    def __init__(self, config, context: RuleContext):
+        self.r_a, self.horizon = config.distance, context.horizon
+        self.floor = -np.inf if config.evasion_floor is None else config.evasion_floor
+
+    def rows(self, knowledge: Knowledge) -> OutputRows:
+        lower, upper = _open_bounds(knowledge.size)
+        closest = _nearest_within(knowledge, self.r_a)
+        near = np.isfinite(closest)
+        z_e = self.r_a - closest[near]
+        upper[near, 2] = np.maximum(knowledge.position[near, 2] - z_e, self.floor)
+        return OutputRows.axis_bounds(lower, upper, self.horizon)
+
+
+class Case3:
+    """Table 5.2 on x and y, (5.13)/(5.14) on z, when a neighbour is within r_a."""
+
+    wants_predictions = False
+
+    def __init__(self, config, context: RuleContext):
+        self.r_a, self.horizon = config.distance, context.horizon
+        self.evasion = np.asarray(config.evasion)
+        self.floor = -np.inf if config.evasion_floor is None else config.evasion_floor
+        self.previous = np.full((context.n_agents, 3), np.nan)  # each agent's position at its last step
+
+    def rows(self, knowledge: Knowledge) -> OutputRows:
+        agents, position = knowledge.agents, knowledge.position
+        previous = np.where(np.isnan(self.previous[agents]), position, self.previous[agents])
+        self.previous[agents] = position
+        lower, upper = _open_bounds(knowledge.size)
+        closest = _nearest_within(knowledge, self.r_a)
+        near = np.isfinite(closest)
+        z_e = self.r_a - closest
+        moving_up, moving_down = previous[:, :2] < position[:, :2], previous[:, :2] > position[:, :2]
+        upper[:, :2] = np.where(near[:, None] & moving_up, position[:, :2], np.inf)  # Table 5.2
+        lower[:, :2] = np.where(near[:, None] & moving_down, position[:, :2], -np.inf)
+        up = near & (self.evasion[agents] > 0)
+        down = near & ~up
+        lower[up, 2] = position[up, 2] + z_e[up]  # (5.13)
+        upper[down, 2] = np.maximum(position[down, 2] - z_e[down], self.floor)  # (5.14)
+        lower[down, 2] = 0.0
+        return OutputRows.axis_bounds(lower, upper, self.horizon)
+
+
+class Case2:
+    """Table 5.1 in each agent's predetermined direction, for every neighbour predicted within r_a."""
+
+    wants_predictions = False
+
+    def __init__(self, config, context: RuleContext):
+        self.r_a, self.horizon, self.side = config.distance, context.horizon, config.rule == "side"
+        self.direction = np.array([DIRECTIONS.index(d) for d in config.directions])
+
+    def rows(self, knowledge: Knowledge) -> OutputRows:
+        lower, upper = _open_bounds(knowledge.size)
+        inbox = knowledge.inbox
+        if len(inbox):
+            agent = inbox.receiver
+            axis = self.direction[knowledge.agents[agent]]
+            free = knowledge.prediction[agent]  # (E, 3, n_p)
+            distance = np.linalg.norm(free - inbox.position[:, :, None], axis=1)  # (5.2)
+            along = free[np.arange(len(agent)), axis]
+            other = inbox.position[np.arange(len(agent)), axis]
+            rows, low, high = _first_conflict_bounds(distance, along, other, axis, self.r_a, self.side)
+            np.maximum.at(lower, (agent[rows], axis[rows]), low)
+            np.minimum.at(upper, (agent[rows], axis[rows]), high)
+        return OutputRows.axis_bounds(lower, upper, self.horizon)
+
+
+class Case4:
+    """Table 5.1 on x, y and z for every obstacle whose surface is predicted within r_a."""
+
+    wants_predictions = False
+
+    def __init__(self, config, context: RuleContext):
+        self.r_a, self.horizon, self.side = config.distance, context.horizon, config.rule == "side"
+
+    def rows(self, knowledge: Knowledge) -> OutputRows:
+        lower, upper = _open_bounds(knowledge.size)
+        centers, radii = knowledge.obstacle_centers, knowledge.obstacle_radii
+        if len(radii):
+            A, M = knowledge.size, len(radii)
+            free = knowledge.prediction  # (A, 3, n_p)
+            clearance = np.linalg.norm(free[:, None] - centers[None, :, :, None], axis=2) - radii[None, :, None]
+            agent = np.repeat(np.arange(A), M * 3)
+            obstacle = np.tile(np.repeat(np.arange(M), 3), A)
+            axis = np.tile(np.arange(3), A * M)
+            rows, low, high = _first_conflict_bounds(clearance[agent, obstacle], free[agent, axis],
+                                                     centers[obstacle, axis], axis, self.r_a, self.side)
+            np.maximum.at(lower, (agent[rows], axis[rows]), low)
+            np.minimum.at(upper, (agent[rows], axis[rows]), high)
+        return OutputRows.axis_bounds(lower, upper, self.horizon)
+
+
+register_avoidance_rule("case1", Case1, validate=_check_floor)
+register_avoidance_rule("case2", Case2, validate=_check_case2)
+register_avoidance_rule("case3", Case3, validate=_check_case3)
+register_avoidance_rule("case4", Case4, validate=_check_rule)

@@ -1,0 +1,34 @@
+"""Step response of the sampled closed loop, the model the DMC predicts with.
+
+The feedback is computed every sample time delta and held (zero-order hold),
+exactly as the simulation applies it.  With (Ad, Bd) the ZOH discretisation
+of an axis and K its gain, the closed loop from the DMC input v is
+
+    s[k+1] = (Ad - Bd K) s[k] + Bd v[k],   y[k] = s[k][0].
+
+`step_response` returns y[1..n] for v = 1 from rest: the coefficients
+g_1..g_n of the dynamic matrix (4.2).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from mjdmc.control.feedback.linear_model import AxisModel, discretise
+
+
+def closed_loop(model: AxisModel, gain: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """Discrete closed-loop matrices (Acl, Bd)."""
+    Ad, Bd = discretise(model, dt)
+    return Ad - Bd @ np.asarray(gain, dtype=float).reshape(1, -1), Bd
+
+
+def step_response(model: AxisModel, gain: np.ndarray, dt: float, n_steps: int) -> np.ndarray:
+    """Output samples y[1..n_steps] after a unit step of the reference input at k = 0."""
+    Acl, Bd = closed_loop(model, gain, dt)
+    s = np.zeros((model.order, 1))
+    out = np.empty(n_steps)
+    for k in range(n_steps):
+        s = Acl @ s + Bd
+        out[k] = s[0, 0]
+    return out

@@ -1,0 +1,79 @@
+"""What agents tell each other: the only window a controller has on the team.
+
+Every control step each agent broadcasts a message (`Broadcasts`, one row
+per agent): its position [m], yaw [rad], time stamp [s] and, when the
+controller needs them, its information state (the "information_state"
+reading of (4.3)) and its predicted x, y, z trajectory over the horizon
+(for avoidance rules that use neighbours' predictions).  The `Network`
+delivers to each agent the messages of its in-neighbours (a_ij = 1: agent i
+receives from agent j) as an `Inbox`.  A controller never holds the team's
+state arrays, so it cannot read another agent's state by accident.
+Range-based broadcast and communication faults belong here too.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Broadcasts:
+    """What the N agents send at one step: position (N, 3), yaw (N,), time stamp [s];
+    information (N, k) and prediction (N, 3, n_p) when sent."""
+
+    position: np.ndarray
+    yaw: np.ndarray
+    stamp: float
+    information: np.ndarray | None = None
+    prediction: np.ndarray | None = None
+
+
+@dataclass(frozen=True)
+class Inbox:
+    """The E messages received by A agents, as arrays, in increasing (receiver, sender) order.
+
+    receiver (E,): which of the A receiving agents (0..A-1) got the message; sender (E,): the
+    sending agent's team index; position (E, 3), yaw (E,), stamp (E,); information (E, k) and
+    prediction (E, 3, n_p) or None."""
+
+    receiver: np.ndarray
+    sender: np.ndarray
+    position: np.ndarray
+    yaw: np.ndarray
+    stamp: np.ndarray
+    information: np.ndarray | None = None
+    prediction: np.ndarray | None = None
+
+    def __len__(self) -> int:
+        return len(self.sender)
+
+
+class Network:
+    """Delivers broadcasts along the edges of an adjacency matrix."""
+
+    def __init__(self, adjacency: np.ndarray):
+        self.adjacency = np.asarray(adjacency)
+        self.in_neighbours = [np.flatnonzero(row).tolist() for row in self.adjacency]
+        self.degree = np.array([len(j) for j in self.in_neighbours])
+        receiver, sender = np.nonzero(self.adjacency)  # row-major: by receiver, then sender
+        self._receiver, self._sender = receiver, sender
+        self._first = np.concatenate([[0], np.cumsum(self.degree)])
+
+    def edges(self, receivers: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(index into `receivers` (E,), sender (E,)) of the edges into the agents `receivers`."""
+        if len(receivers) == len(self.degree) and np.array_equal(receivers, np.arange(len(self.degree))):
+            return self._receiver, self._sender
+        parts = [np.arange(self._first[i], self._first[i + 1]) for i in receivers]
+        edge = np.concatenate(parts) if parts else np.zeros(0, dtype=int)
+        local = np.repeat(np.arange(len(receivers)), self.degree[receivers])
+        return local, self._sender[edge]
+
+    def deliver(self, receivers: np.ndarray, sent: Broadcasts) -> Inbox:
+        """The inbox of the agents `receivers` (team indices)."""
+        local, sender = self.edges(np.asarray(receivers))
+        return Inbox(receiver=local, sender=sender, position=sent.position[sender], yaw=sent.yaw[sender],
+                     stamp=np.full(len(sender), sent.stamp),
+                     information=None if sent.information is None else sent.information[sender],
+                     prediction=None if sent.prediction is None else sent.prediction[sender])

@@ -1,0 +1,244 @@
+"""A team of distributed DMC agents (Algorithm 1, with the avoidance rule of Algorithms 1-4).
+
+Per control step, each agent i, from its own state and its inbox only
+(`mjdmc.control.multiagent.network`):
+
+1. desired position by consensus (4.3) over the received messages, in the
+   reading of `DmcConfig.consensus` (`consensus`); z_d is preassigned; an
+   agent with no in-neighbour (a root) holds its start (x, y, psi);
+2. per axis: correct the prediction with the measurement (4.14), build the
+   setpoint trajectory (4.4) starting at the measured output and the error
+   (4.5), the rate bounds (5.7)-(5.8) that keep u_f + u^- + du within the
+   limits; the avoidance rule's rows on the predicted outputs (5.4)-(5.5);
+   optimise (5.9)/(5.10) (`mjdmc.control.optimization.kernel`); apply the
+   first move (4.10), update the prediction (4.13) and shift it;
+3. output u = u_f + u_mpc per axis, u_f = -K s (4.1).
+
+Two engines, the same computation (`DmcConfig.engine`): "per_agent" steps
+each agent alone (a batch of one agent: its own inbox, its own problems);
+"batched" steps all agents at once (every message delivered at once, the
+problems of one shape in one kernel call).  Every operation is per agent
+or per problem, so both give identical trajectories (test).
+
+Start (docs/dmc.md): u_mpc starts at the hold input K[0] y(0), so an agent
+at rest at its start pose is at equilibrium and the constant initial free
+response y(0) is exact.
+
+Computation time per agent and axis (Table 6.2's "formulate the
+optimisation function, formulate the constraints, solve"): the step's work
+shared by the agents being stepped (consensus, prediction, setpoints,
+constraint generation, unconstrained problems) divided over their 4 axes,
+plus, for a constrained problem, its share of its kernel call (a coupled
+x-y-z problem's share split over its three axes).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+
+import numpy as np
+
+from mjdmc.control.avoidance import AvoidanceConfig, AvoidanceRule, Knowledge, RuleContext, avoidance_rule
+from mjdmc.control.dmc.config import DmcConfig
+from mjdmc.control.dmc.design import DmcDesign
+from mjdmc.control.dmc.prediction import FreeResponses
+from mjdmc.control.dmc.problems import COUPLED, ProblemGroup, move_problems
+from mjdmc.control.feedback.state_feedback import StateFeedback, design_feedback
+from mjdmc.control.multiagent.consensus import consensus_update, validate_adjacency
+from mjdmc.control.multiagent.formation import FormationConfig
+from mjdmc.control.multiagent.network import Broadcasts, Inbox, Network
+from mjdmc.control.optimization.kernel import ProblemSlot, solve_moves
+from mjdmc.control.protocol import COUNTERS, StepTelemetry, register_controller
+from mjdmc.plant.quad import QuadParams
+from mjdmc.plant.state import AgentStates
+
+#: called with each group of constrained problems before it is solved, and the team indices of the
+#: agents being stepped (a hook for recording problems, e.g. `mjdmc bench`)
+ProblemHook = Callable[[ProblemGroup, np.ndarray], None]
+
+
+class DmcTeam:
+    """N distributed DMC agents behind the loop's `TeamController` interface."""
+
+    def __init__(self, design: DmcDesign, network: Network, starts: np.ndarray, offsets: np.ndarray,
+                 altitudes: np.ndarray, rule: AvoidanceRule | None = None,
+                 obstacle_centers: np.ndarray | None = None, obstacle_radii: np.ndarray | None = None):
+        self.design = design
+        self.config = config = design.config
+        self.network = network
+        self.rule = rule
+        self.n = n = len(starts)
+        self.start = np.asarray(starts, dtype=float)
+        self.offsets = np.asarray(offsets, dtype=float)
+        self.altitudes = np.asarray(altitudes, dtype=float)
+        self.obstacle_centers = np.zeros((0, 3)) if obstacle_centers is None else np.asarray(obstacle_centers, float)
+        self.obstacle_radii = np.zeros(0) if obstacle_radii is None else np.asarray(obstacle_radii, float)
+        self.kernel = config.kernel
+        self.predictions = FreeResponses(design.step, self.start)
+        self.u_mpc = design.feedback.output_gain * self.start
+        #: information state (x, y, psi) of the "information_state" reading of (4.3)
+        self.information = self.start[:, [0, 1, 3]].copy()
+        self.desired = self.start.copy()
+        self.desired[:, 2] = self.altitudes
+        self._sends_prediction = rule is not None and rule.wants_predictions
+        self._slots: dict[tuple[int, int], ProblemSlot] = {}
+        self.problem_hook: ProblemHook | None = None
+        self._solve_time = np.zeros((n, 4))
+        self._active = np.zeros((n, 3), dtype=bool)
+        self._counters = {name: np.zeros(n, dtype=int) for name in COUNTERS}
+
+    # -- the TeamController interface ---------------------------------------------------
+    def compute(self, time_now: float, states: AgentStates) -> np.ndarray:
+        """(N, 4) axis inputs u = u_f + u_mpc; every agent from its own state and inbox."""
+        sent = self.broadcasts(time_now, states)
+        for counter in self._counters.values():
+            counter[:] = 0
+        command = np.empty((self.n, 4))
+        if self.config.engine == "batched":
+            everyone = np.arange(self.n)
+            command[:] = self._step(everyone, time_now, states.take(everyone), sent)
+        else:
+            for i in range(self.n):
+                command[i] = self._step(np.array([i]), time_now, states.take(slice(i, i + 1)), sent)[0]
+        return command
+
+    def telemetry(self) -> StepTelemetry:
+        """The last step's telemetry (arrays valid until the next `compute`)."""
+        return StepTelemetry(solve_time=self._solve_time, constraint_active=self._active, desired=self.desired,
+                             predictions=self.predictions.values[:, :3, 1:], counters=self._counters)
+
+    # -- one step of the agents `agents` -----------------------------------------------
+    def broadcasts(self, time_now: float, states: AgentStates) -> Broadcasts:
+        """What every agent sends at the start of this step (before any agent steps)."""
+        information = self.information.copy() if self.config.consensus == "information_state" else None
+        prediction = self.predictions.values[:, :3, 1:].copy() if self._sends_prediction else None
+        return Broadcasts(position=states.position.copy(), yaw=states.euler[:, 2].copy(), stamp=time_now,
+                          information=information, prediction=prediction)
+
+    def _step(self, agents: np.ndarray, time_now: float, own: AgentStates, sent: Broadcasts) -> np.ndarray:
+        tic = time.perf_counter()
+        design = self.design
+        inbox = self.network.deliver(agents, sent)
+        desired = self._desired_positions(agents, own, inbox)
+        outputs = np.column_stack([own.position, own.euler[:, 2]])  # y per axis (A, 4)
+        self.predictions.correct(agents, outputs)  # (4.14)
+        free = self.predictions.free(agents)
+        u_f = design.feedback.feedback(own)
+        error = outputs[:, :, None] + (desired - outputs)[:, :, None] * design.approach - free  # (4.4)-(4.5)
+        lower = -design.limits - self.u_mpc[agents] - u_f  # (5.7)-(5.8)
+        upper = design.limits - self.u_mpc[agents] - u_f
+        rows = None
+        if self.rule is not None:
+            rows = self.rule.rows(Knowledge(agents, time_now, own.position, own.velocity, free[:, :3], inbox,
+                                            self.obstacle_centers, self.obstacle_radii))
+        groups = move_problems(design.G, design.hessian, error, free, lower, upper, rows)
+        A = len(agents)
+        moves = np.zeros((A, 4))
+        own_time = np.zeros((A, 4))
+        shared = time.perf_counter() - tic
+        for group in groups:
+            t0 = time.perf_counter()
+            if self.problem_hook is not None and group.batch.rows is not None:
+                self.problem_hook(group, agents)
+            solution = solve_moves(group.batch, _Slots(self, agents[group.agent], group.slot), self.kernel)
+            a, k, first = group.first_moves(solution.moves)
+            moves[a, k] = first
+            team_index = agents[group.agent]
+            for name, values in (("softened", solution.count("softened")), ("inexact", solution.count("inexact")),
+                                 ("qp_calls", solution.qp_calls), ("newton_iterations", solution.newton_iterations)):
+                np.add.at(self._counters[name], team_index, values)
+            spent = time.perf_counter() - t0
+            if group.batch.rows is None:
+                shared += spent
+            elif group.coupled:
+                own_time[group.agent, :3] += spent / (3 * group.batch.size)
+            else:
+                own_time[group.agent, group.slot] += spent / group.batch.size
+        t0 = time.perf_counter()
+        self.u_mpc[agents] += moves  # (4.10)
+        self.predictions.apply(agents, moves)  # (4.13)
+        self.predictions.shift(agents)
+        command = u_f + self.u_mpc[agents]
+        self.desired[agents] = desired
+        self._active[agents] = False
+        if rows is not None and len(rows):
+            for axis in range(3):
+                on = rows.weights[:, axis] != 0
+                self._active[agents[rows.agent[on]], axis] = True
+        shared += time.perf_counter() - t0
+        self._solve_time[agents] = shared / (A * 4) + own_time
+        return command
+
+    def _desired_positions(self, agents: np.ndarray, own: AgentStates, inbox: Inbox) -> np.ndarray:
+        """(A, 4) desired (x, y, z, psi) by consensus (4.3); roots hold their start."""
+        cfg = self.config
+        desired = np.empty((len(agents), 4))
+        desired[:, 2] = self.altitudes[agents]
+        receiver = inbox.receiver
+        relative = np.zeros((len(receiver), 3))
+        relative[:, :2] = self.offsets[inbox.sender] - self.offsets[agents[receiver]]  # x_r,ij = o_j - o_i (2.12)
+        degree = self.network.degree[agents]
+        if cfg.consensus == "information_state":
+            xi = consensus_update(cfg.consensus, self.information[agents], inbox.information, receiver, relative,
+                                  degree, cfg.sample_time)
+            self.information[agents] = xi
+            desired[:, [0, 1, 3]] = xi
+        else:
+            mine = np.column_stack([own.position[:, :2], own.euler[:, 2]])
+            theirs = np.column_stack([inbox.position[:, :2], inbox.yaw])
+            desired[:, [0, 1, 3]] = consensus_update(cfg.consensus, mine, theirs, receiver, relative, degree,
+                                                     cfg.sample_time)
+        roots = degree == 0
+        desired[np.ix_(roots, [0, 1, 3])] = self.start[np.ix_(agents[roots], [0, 1, 3])]
+        return desired
+
+    def slot(self, agent: int, slot: int) -> ProblemSlot:
+        """The persistent solvers of agent `agent`'s problem slot `slot` (made when first needed)."""
+        key = (agent, slot)
+        found = self._slots.get(key)
+        if found is None:
+            found = self._slots[key] = ProblemSlot(self.config.solver)
+        return found
+
+
+class _Slots:
+    """The problem slots of a kernel call, looked up only for the problems that need a solver."""
+
+    def __init__(self, team: DmcTeam, agents: np.ndarray, slots: np.ndarray):
+        self.team, self.agents, self.slots = team, agents, slots
+
+    def __len__(self) -> int:
+        return len(self.agents)
+
+    def __getitem__(self, p: int) -> ProblemSlot:
+        return self.team.slot(int(self.agents[p]), int(self.slots[p]))
+
+
+def build_team(starts: np.ndarray, adjacency, formation: FormationConfig, config: DmcConfig, quad: QuadParams,
+               avoidance: AvoidanceConfig = AvoidanceConfig(), obstacle_centers: np.ndarray | None = None,
+               obstacle_radii: np.ndarray | None = None) -> DmcTeam:
+    """One DMC agent per start pose (x, y, z, psi), wired by `adjacency` (a_ij = 1: i receives from j).
+
+    With avoidance, each agent applies the rule `avoidance.method` to what it knows: its
+    in-neighbours' messages (Cases 1-3) and the static obstacles, which every agent knows (Case 4)."""
+    starts = np.asarray(starts, dtype=float)
+    n = len(starts)
+    adjacency = validate_adjacency(adjacency, n)
+    avoidance.validate(n)
+    centers = np.zeros((0, 3)) if obstacle_centers is None else np.asarray(obstacle_centers, float).reshape(-1, 3)
+    radii = np.zeros(0) if obstacle_radii is None else np.asarray(obstacle_radii, float).reshape(-1)
+    design = DmcDesign.build(config, StateFeedback(design_feedback(quad.mass, quad.gravity)))
+    rule = None
+    if avoidance.enabled:
+        rule = avoidance_rule(avoidance.method).factory(
+            avoidance, RuleContext(n, config.prediction_horizon, config.sample_time, centers, radii))
+    return DmcTeam(design, Network(adjacency), starts, formation.slot_offsets(n), formation.altitudes(n), rule,
+                   centers, radii)
+
+
+@register_controller("dmc")
+def dmc_controller(scenario, scene) -> DmcTeam:
+    """The thesis' distributed DMC team for a scenario flown in `scene`."""
+    return build_team(scene.starts, np.array(scenario.adjacency), scenario.formation, scenario.control, scene.quad,
+                      scenario.avoidance, scene.obstacle_centers, scene.obstacle_radii)

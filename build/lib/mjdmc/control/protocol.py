@@ -1,0 +1,89 @@
+"""What the simulation loop and the applications need from a team of controllers.
+
+A team controller maps every agent's state to its axis inputs (N, 4) in axis
+order (x, y, z, psi): u_x, u_y [rad/s^2] (world-aligned tilt accelerations),
+u_z [N] (thrust deviation T - mg), u_psi [rad/s^2].  After each `compute` it
+may report `telemetry()` (solve times, constraint activity, predictions,
+desired positions, solver counters); the run, its metrics and the Rerun
+recording read only this, never a controller's internals, so a controller
+that is not ours flies with the same outputs (fields it cannot fill are
+None).  Controllers are registered by name (`register_controller`) and
+chosen with the scenario key `controller` (default "dmc").
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any, Protocol, runtime_checkable
+
+import numpy as np
+
+from mjdmc.errors import ConfigError
+from mjdmc.plant.state import AgentStates
+
+COUNTERS = ("softened", "inexact", "qp_calls", "newton_iterations")
+
+
+@dataclass(frozen=True)
+class StepTelemetry:
+    """What a controller reports about its last step (N agents); None where it has nothing to say.
+
+    Attributes:
+        solve_time: (N, 4) computation time per agent and axis [s].
+        constraint_active: (N, 3) whether x, y, z carried an output constraint.
+        desired: (N, 4) desired (x, y, z, psi) [m, rad].
+        predictions: (N, 3, n_p) predicted x, y, z over the horizon [m].
+        counters: per name of `COUNTERS`, (N,) counts of this step (softened and inexact
+            problems, QP subproblems, Newton iterations).
+    """
+
+    solve_time: np.ndarray | None = None
+    constraint_active: np.ndarray | None = None
+    desired: np.ndarray | None = None
+    predictions: np.ndarray | None = None
+    counters: dict[str, np.ndarray] | None = None
+
+
+@runtime_checkable
+class TeamController(Protocol):
+    """Computes every agent's axis inputs (N, 4) in axis order (x, y, z, psi)."""
+
+    def compute(self, time: float, states: AgentStates) -> np.ndarray: ...
+
+
+def telemetry_of(controller: TeamController) -> StepTelemetry:
+    """The controller's telemetry of its last step (empty if it offers none)."""
+    report = getattr(controller, "telemetry", None)
+    return report() if callable(report) else StepTelemetry()
+
+
+#: factory(scenario: mjdmc.scenario.Scenario, scene: mjdmc.plant.scene.Scene) -> TeamController
+ControllerFactory = Callable[[Any, Any], TeamController]
+_CONTROLLERS: dict[str, ControllerFactory] = {}
+
+
+def register_controller(name: str, factory: ControllerFactory | None = None, *, replace: bool = False):
+    """Register `factory(scenario, scene) -> TeamController` as controller `name` (usable as a decorator)."""
+    if not isinstance(name, str) or not name.isidentifier():
+        raise ConfigError(f"controller name: expected an identifier, got {name!r}")
+
+    def register(f: ControllerFactory) -> ControllerFactory:
+        if name in _CONTROLLERS and not replace:
+            raise ConfigError(f"controller {name!r} is registered already (pass replace=True)")
+        _CONTROLLERS[name] = f
+        return f
+
+    return register if factory is None else register(factory)
+
+
+def controller_factory(name: str) -> ControllerFactory:
+    """The registered controller `name` (ConfigError naming `controller` if there is none)."""
+    if name not in _CONTROLLERS:
+        raise ConfigError(f"controller: expected one of the registered controllers {sorted(_CONTROLLERS)}, "
+                          f"got {name!r}")
+    return _CONTROLLERS[name]
+
+
+def controller_names() -> list[str]:
+    return sorted(_CONTROLLERS)

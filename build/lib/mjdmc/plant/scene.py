@@ -1,0 +1,203 @@
+"""Compose a multi-quad scene with dm_control's PyMJCF and compile it.
+
+World frame: z up, gravity -z.  The ground plane lies at z = -rest_height, so
+an agent whose centre of mass is at z = 0 stands on its landing gear: the
+thesis' start poses (x, y, 0, psi) are used unchanged.
+
+Every name lookup happens here, once.  `Scene` carries integer handles
+(qpos/qvel addresses, actuator ids, geom-to-agent maps) so the loop never
+searches by name.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+os.environ.setdefault("MUJOCO_GL", "disable")
+
+import mujoco  # noqa: E402
+import numpy as np  # noqa: E402
+from dm_control import mjcf  # noqa: E402
+
+from mjdmc.errors import ConfigError, SimulationError  # noqa: E402
+from mjdmc.plant.quad import DEFAULT_QUAD_XML, ROTOR_NAMES, QuadParams, params_from_model  # noqa: E402
+
+GROUND_HALF_SIZE = 200.0  # [m]
+
+
+@dataclass(frozen=True)
+class Obstacle:
+    """A static sphere obstacle: centre [m] and radius [m]."""
+
+    center: tuple[float, float, float]
+    radius: float
+
+
+@dataclass(frozen=True)
+class SceneConfig:
+    """What to put in the scene.
+
+    Attributes:
+        starts: one (x, y, z, psi) start pose per agent [m, m, m, rad]; z is
+            the centre of mass height, 0 meaning standing on the ground.
+        obstacles: static spheres.
+        timestep: physics timestep [s].
+        safety_radius: if set, draw a translucent, non-colliding sphere of
+            this radius [m] around each quad (viewing only).
+        quad_xml: the robot file.
+    """
+
+    starts: tuple[tuple[float, float, float, float], ...]
+    obstacles: tuple[Obstacle, ...] = ()
+    timestep: float = 0.002
+    safety_radius: float | None = None
+    quad_xml: Path = DEFAULT_QUAD_XML
+
+
+@dataclass
+class Scene:
+    """A compiled scene and the integer handles the loop needs.
+
+    Attributes:
+        model, data: the MuJoCo model and its data.
+        quad: the physical constants of one quad (all agents are identical).
+        starts: (N, 4) start poses.
+        obstacle_centers: (M, 3) [m]; obstacle_radii: (M,) [m].
+        body_ids: (N,) body id of each quad.
+        qpos_adr: (N,) address of each free joint's qpos (pos[3], quat[4]).
+        qvel_adr: (N,) address of each free joint's qvel (linvel[3] world,
+            angvel[3] body).
+        actuator_ids: (N, 4) motor ids, rotors 1..4.
+        geom_agent: (ngeom,) agent index owning each geom, -1 if none.
+        geom_obstacle: (ngeom,) obstacle index of each geom, -1 if none.
+    """
+
+    model: mujoco.MjModel
+    data: mujoco.MjData
+    quad: QuadParams
+    starts: np.ndarray
+    obstacle_centers: np.ndarray
+    obstacle_radii: np.ndarray
+    body_ids: np.ndarray
+    qpos_adr: np.ndarray
+    qvel_adr: np.ndarray
+    actuator_ids: np.ndarray
+    geom_agent: np.ndarray
+    geom_obstacle: np.ndarray
+    mjcf_model: mjcf.RootElement = field(repr=False)
+
+    @property
+    def n_agents(self) -> int:
+        return len(self.body_ids)
+
+
+def _validate(config: SceneConfig, quad: QuadParams) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    starts = np.asarray(config.starts, dtype=float)
+    if starts.ndim != 2 or starts.shape[0] < 1:
+        raise ConfigError(f"agents: expected at least 1 agent, got {starts.shape[0] if starts.ndim == 2 else 0}")
+    if starts.shape[1] != 4:
+        raise ConfigError(f"agents.start: expected [x, y, z, psi] (4 numbers), got {starts.shape[1]}")
+    if not np.all(np.isfinite(starts)):
+        raise ConfigError("agents.start: expected finite numbers")
+    if np.any(starts[:, 2] < 0):
+        i = int(np.argmin(starts[:, 2]))
+        raise ConfigError(f"agents.{i + 1}.start: z = {starts[i, 2]} is below the ground (expected >= 0)")
+    min_gap = 2 * quad.radius
+    diff = starts[:, None, :3] - starts[None, :, :3]
+    dist = np.linalg.norm(diff, axis=-1)
+    np.fill_diagonal(dist, np.inf)
+    if np.any(dist < min_gap):
+        i, j = np.unravel_index(np.argmin(dist), dist.shape)
+        raise ConfigError(
+            f"agents.{i + 1}.start and agents.{j + 1}.start are {dist[i, j]:.3f} m apart "
+            f"(expected at least {min_gap:.3f} m, twice the quad's radius)")
+    centers = np.array([o.center for o in config.obstacles], dtype=float).reshape(-1, 3)
+    radii = np.array([o.radius for o in config.obstacles], dtype=float)
+    for k, r in enumerate(radii):
+        if not np.isfinite(r) or r <= 0:
+            raise ConfigError(f"obstacles.{k + 1}.radius: expected a positive number, got {r}")
+    if not np.all(np.isfinite(centers)):
+        raise ConfigError("obstacles.center: expected finite numbers")
+    if len(radii):
+        gap = np.linalg.norm(starts[:, None, :3] - centers[None], axis=-1) - radii - quad.radius
+        if np.any(gap < 0):
+            i, k = np.unravel_index(np.argmin(gap), gap.shape)
+            raise ConfigError(
+                f"agents.{i + 1}.start {starts[i, :3].tolist()} is inside obstacles.{k + 1} "
+                f"(centre {centers[k].tolist()}, radius {radii[k]})")
+    if not (config.timestep > 0):
+        raise ConfigError(f"physics.timestep: expected a positive number, got {config.timestep}")
+    return starts, centers, radii
+
+
+def _yaw_quat(psi: float) -> list[float]:
+    return [float(np.cos(psi / 2)), 0.0, 0.0, float(np.sin(psi / 2))]
+
+
+def _build_mjcf(config: SceneConfig, quad: QuadParams, starts: np.ndarray, centers: np.ndarray,
+                radii: np.ndarray) -> mjcf.RootElement:
+    """The validated scene as a PyMJCF tree (uncompiled)."""
+    root = mjcf.RootElement(model="mjdmc_scene")
+    root.option.timestep = config.timestep
+    root.option.gravity = [0, 0, -quad.gravity]
+    root.visual.headlight.ambient = [0.4, 0.4, 0.4]
+    root.asset.add("texture", name="grid", type="2d", builtin="checker", width=512, height=512,
+                   rgb1=[0.25, 0.3, 0.35], rgb2=[0.3, 0.35, 0.4])
+    root.asset.add("material", name="grid", texture="grid", texrepeat=[100, 100])
+    root.worldbody.add("light", pos=[0, 0, 50], dir=[0, 0, -1], directional=True)
+    root.worldbody.add("geom", name="ground", type="plane", material="grid",
+                       size=[GROUND_HALF_SIZE, GROUND_HALF_SIZE, 0.1],
+                       pos=[0, 0, -quad.rest_height], contype=1, conaffinity=1)
+    for k, (c, r) in enumerate(zip(centers, radii)):
+        root.worldbody.add("geom", name=f"obstacle_{k + 1}", type="sphere", pos=c.tolist(),
+                           size=[float(r)], rgba=[0.2, 0.7, 0.3, 1], contype=1, conaffinity=1)
+    robot_xml = Path(config.quad_xml).read_text()
+    for i, start in enumerate(starts):
+        # PyMJCF attaches a model only once: parse a fresh copy per agent
+        quad_model = mjcf.from_xml_string(robot_xml)
+        quad_model.model = f"quad_{i + 1}"
+        # the robot file's own <option> would otherwise win over the scene's when attached
+        quad_model.option.timestep = config.timestep
+        quad_model.option.gravity = [0, 0, -quad.gravity]
+        if config.safety_radius:
+            quad_model.worldbody.body["body"].add(
+                "geom", name="safety", type="sphere", size=[config.safety_radius],
+                contype=0, conaffinity=0, group=1, mass=0, rgba=[1, 0.5, 0, 0.12])
+        frame = root.attach(quad_model)
+        frame.pos = start[:3].tolist()
+        frame.quat = _yaw_quat(start[3])
+        frame.add("freejoint", name="free")
+    return root
+
+
+def build_scene(config: SceneConfig, quad: QuadParams | None = None) -> Scene:
+    """Build, compile and index the scene described by `config`."""
+    if quad is None:
+        quad = params_from_model(mujoco.MjModel.from_xml_path(str(config.quad_xml)))
+    starts, centers, radii = _validate(config, quad)
+    root = _build_mjcf(config, quad, starts, centers, radii)
+    model = mujoco.MjModel.from_xml_string(root.to_xml_string())
+    if model.opt.timestep != config.timestep:
+        raise SimulationError(f"scene compiled with timestep {model.opt.timestep} s, expected {config.timestep} s")
+    data = mujoco.MjData(model)
+    n = len(config.starts)
+    name = lambda obj, s: mujoco.mj_name2id(model, obj, s)  # noqa: E731
+    body_ids = np.array([name(mujoco.mjtObj.mjOBJ_BODY, f"quad_{i + 1}/") for i in range(n)])
+    joint_ids = [model.body_jntadr[b] for b in body_ids]
+    actuator_ids = np.array([[name(mujoco.mjtObj.mjOBJ_ACTUATOR, f"quad_{i + 1}/{r}") for r in ROTOR_NAMES]
+                             for i in range(n)])
+    # every geom whose root body is an agent's attachment frame belongs to that agent
+    agent_of_body = np.full(model.nbody, -1)
+    agent_of_body[body_ids] = np.arange(n)
+    geom_agent = agent_of_body[model.body_rootid[model.geom_bodyid]]
+    geom_obstacle = np.full(model.ngeom, -1)
+    for k in range(len(config.obstacles)):
+        geom_obstacle[name(mujoco.mjtObj.mjOBJ_GEOM, f"obstacle_{k + 1}")] = k
+    mujoco.mj_forward(model, data)
+    return Scene(model=model, data=data, quad=quad, starts=starts, obstacle_centers=centers,
+                 obstacle_radii=radii, body_ids=body_ids,
+                 qpos_adr=model.jnt_qposadr[joint_ids].copy(), qvel_adr=model.jnt_dofadr[joint_ids].copy(),
+                 actuator_ids=actuator_ids, geom_agent=geom_agent, geom_obstacle=geom_obstacle,
+                 mjcf_model=root)

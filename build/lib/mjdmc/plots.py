@@ -1,0 +1,173 @@
+"""The thesis' figure set for one run, as PNG files (matplotlib, no display needed).
+
+From a run's time series (`mjdmc.run`, one sample per control step):
+
+- `trajectories_2d.png`, `trajectories_3d.png`: paths from MuJoCo, a circle
+  at each start, a star at each final position, red markers where an agent
+  was closer than 2 r_s to another agent, green where its clearance to an
+  obstacle's surface was below r_s (the thesis' Figs. 6.x convention);
+  obstacles drawn as spheres;
+- `distances.png`: every pair's distance `Qij` with the 2 r_s line, and every
+  agent-obstacle clearance `QiOj` with the r_s line when there are obstacles;
+- `inputs.png`: the axis commands per axis with the Table 6.1 limits;
+- `angles.png`: roll, pitch, yaw per agent.
+
+Markers and distances use the control-rate samples; the metrics' minima
+use the physics rate (`mjdmc.sim.distances`), so a violation shorter than
+one control period can be missing from a figure but never from the metrics.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+from mjdmc.control.feedback.linear_model import AXES
+from mjdmc.sim.distances import pair_distances, surface_clearances
+
+FIGSIZE = (10.0, 7.0)  # [in]
+DPI = 100  # every figure is 1000 x 700 pixels
+FIGURES = ("trajectories_2d", "trajectories_3d", "distances", "inputs", "angles")
+INPUT_LABELS = {"x": r"$\bar\tau_\theta$ (x) [rad/s$^2$]", "y": r"$\bar\tau_\phi$ (y) [rad/s$^2$]",
+                "z": r"$\bar T$ (z) [N]", "psi": r"$\bar\tau_\psi$ (yaw) [rad/s$^2$]"}
+
+
+def _save(fig: Figure, path: Path) -> None:
+    FigureCanvasAgg(fig)
+    fig.savefig(path, dpi=DPI)
+
+
+def _colors(n: int) -> list:
+    from matplotlib import colormaps
+
+    cmap = colormaps["tab10" if n <= 10 else "turbo"]
+    return [cmap(k % 10) if n <= 10 else cmap(k / max(n - 1, 1)) for k in range(n)]
+
+
+def write_figures(folder: Path, trajectory: dict, safety_radius: float, limits: np.ndarray,
+                  obstacle_centers: np.ndarray, obstacle_radii: np.ndarray, title: str) -> list[Path]:
+    """Write the figure set into `folder`; returns the files written."""
+    folder = Path(folder)
+    t, pos = trajectory["time"], trajectory["position"]
+    n = pos.shape[1]
+    colors = _colors(n)
+    centers = np.asarray(obstacle_centers, float).reshape(-1, 3)
+    radii = np.asarray(obstacle_radii, float).reshape(-1)
+    first, second = np.triu_indices(n, k=1)
+    pairs = list(zip(first.tolist(), second.tolist()))
+    dist = pair_distances(pos, first, second)
+    near_agent = np.zeros(pos.shape[:2], dtype=bool)
+    for p, (i, j) in enumerate(pairs):
+        near_agent[:, i] |= dist[:, p] < 2 * safety_radius
+        near_agent[:, j] |= dist[:, p] < 2 * safety_radius
+    clearance = surface_clearances(pos, centers, radii)
+    near_obstacle = (clearance < safety_radius).any(axis=2) if len(radii) else np.zeros_like(near_agent)
+    written = []
+
+    def out(name: str) -> Path:
+        written.append(folder / f"{name}.png")
+        return written[-1]
+
+    # 2-D trajectories
+    fig = Figure(figsize=FIGSIZE)
+    ax = fig.add_subplot()
+    for k, (c, r) in enumerate(zip(centers, radii)):
+        ax.add_patch(_circle(c[:2], r))
+        ax.annotate(f"O{k + 1}", c[:2], ha="center", va="center")
+    handles = _trajectory_lines(ax, pos, colors, near_agent, near_obstacle, len(radii) > 0, planar=True)
+    ax.set(xlabel="x [m]", ylabel="y [m]", title=f"{title}: trajectories (x-y)", aspect="equal")
+    ax.legend(handles=handles, loc="best", fontsize=8, ncol=2)
+    ax.grid(alpha=0.3)
+    _save(fig, out("trajectories_2d"))
+
+    # 3-D trajectories
+    fig = Figure(figsize=FIGSIZE)
+    ax = fig.add_subplot(projection="3d")
+    u, v = np.mgrid[0:2 * np.pi:24j, 0:np.pi:12j]
+    for c, r in zip(centers, radii):
+        ax.plot_surface(c[0] + r * np.cos(u) * np.sin(v), c[1] + r * np.sin(u) * np.sin(v), c[2] + r * np.cos(v),
+                        color="tab:green", alpha=0.3, linewidth=0)
+    handles = _trajectory_lines(ax, pos, colors, near_agent, near_obstacle, len(radii) > 0, planar=False)
+    ax.set(xlabel="x [m]", ylabel="y [m]", zlabel="z [m]", title=f"{title}: trajectories (3-D)")
+    ax.legend(handles=handles, loc="upper left", fontsize=8, ncol=2)
+    _save(fig, out("trajectories_3d"))
+
+    # distances
+    fig = Figure(figsize=FIGSIZE, layout="constrained")
+    axes = fig.subplots(2 if len(radii) else 1, 1, squeeze=False)[:, 0]
+    for p, (i, j) in enumerate(pairs):
+        axes[0].plot(t, dist[:, p], label=f"Q{i + 1}{j + 1}")
+    axes[0].axhline(2 * safety_radius, color="red", linestyle="--", label=f"2 r_s = {2 * safety_radius:g} m")
+    axes[0].set(ylabel="relative distance [m]", title=f"{title}: relative distances")
+    if len(radii):
+        for i in range(n):
+            for o in range(len(radii)):
+                axes[1].plot(t, clearance[:, i, o], label=f"Q{i + 1}O{o + 1}")
+        axes[1].axhline(safety_radius, color="green", linestyle="--", label=f"r_s = {safety_radius:g} m")
+        axes[1].set(ylabel="clearance to obstacle surface [m]")
+    for ax in axes:
+        ax.set_yscale("symlog", linthresh=2.0)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7, ncol=1 + len(ax.get_lines()) // 8, loc="upper right")
+    axes[-1].set_xlabel("time [s]")
+    _save(fig, out("distances"))
+
+    # control actions
+    inputs = trajectory["inputs"]
+    fig = Figure(figsize=FIGSIZE, layout="constrained")
+    axes = fig.subplots(2, 2).ravel()
+    for k, (ax, axis) in enumerate(zip(axes, AXES)):
+        for i in range(n):
+            ax.plot(t, inputs[:, i, k], color=colors[i], label=f"Q{i + 1}", linewidth=1)
+        for sign in (1, -1):
+            ax.axhline(sign * limits[k], color="red", linestyle="--", label="limit" if sign > 0 else None)
+        ax.set(ylabel=INPUT_LABELS[axis], xlabel="time [s]")
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=7, ncol=2, loc="upper right")
+    fig.suptitle(f"{title}: control actions")
+    _save(fig, out("inputs"))
+
+    # angles
+    euler = trajectory["euler"]
+    fig = Figure(figsize=FIGSIZE, layout="constrained")
+    axes = fig.subplots(3, 1, sharex=True)
+    for k, (ax, name) in enumerate(zip(axes, ("roll φ", "pitch θ", "yaw ψ"))):
+        for i in range(n):
+            ax.plot(t, euler[:, i, k], color=colors[i], label=f"Q{i + 1}", linewidth=1)
+        ax.set(ylabel=f"{name} [rad]")
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=7, ncol=min(n, 8), loc="upper right")
+    axes[-1].set_xlabel("time [s]")
+    fig.suptitle(f"{title}: attitude")
+    _save(fig, out("angles"))
+    return written
+
+
+def _circle(center, radius):
+    from matplotlib.patches import Circle
+
+    return Circle(center, radius, color="tab:green", alpha=0.3)
+
+
+def _trajectory_lines(ax, pos, colors, near_agent, near_obstacle, obstacles: bool, planar: bool) -> list:
+    """Paths, start circles, final stars and violation markers; returns the legend handles."""
+    from matplotlib.lines import Line2D
+
+    dims = 2 if planar else 3
+    for i, c in enumerate(colors):
+        p = pos[:, i, :dims].T
+        ax.plot(*p, color=c, linewidth=1.2)
+        ax.scatter(*pos[0, i, :dims], color=c, marker="o", s=25)
+        ax.scatter(*pos[-1, i, :dims], color=c, marker="*", s=160, edgecolors="black", linewidths=0.5, zorder=5)
+        for mask, mc in ((near_agent[:, i], "red"), (near_obstacle[:, i], "green")):
+            if mask.any():
+                ax.scatter(*pos[mask, i, :dims].T, color=mc, s=6, zorder=4)
+    handles = [Line2D([], [], color=c, label=f"Q{i + 1}") for i, c in enumerate(colors)]
+    handles += [Line2D([], [], color="black", marker="*", linestyle="", markersize=10, label="final position"),
+                Line2D([], [], color="red", marker=".", linestyle="", label="< 2 r_s to an agent")]
+    if obstacles:
+        handles.append(Line2D([], [], color="green", marker=".", linestyle="", label="< r_s to an obstacle"))
+    return handles

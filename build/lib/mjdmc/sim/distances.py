@@ -1,0 +1,79 @@
+"""Physics-rate distance monitoring on MuJoCo's body positions.
+
+After every physics step: the distance between every pair of quad centres,
+and every quad centre's clearance to every sphere obstacle's surface
+(|p - c| - r, the thesis' "relative distance between a quadcopter and an
+obstacle").  Keeps the minima, where and when they happened, and the time
+spent with some pair closer than the safety distance 2 r_s.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from mjdmc.plant.scene import Scene
+
+
+def pair_distances(positions: np.ndarray, i: np.ndarray, j: np.ndarray) -> np.ndarray:
+    """Distances [m] of the pairs (i[k], j[k]) of quad centres positions (..., N, 3) -> (..., P)."""
+    return np.linalg.norm(positions[..., i, :] - positions[..., j, :], axis=-1)
+
+
+def surface_clearances(positions: np.ndarray, centers: np.ndarray, radii: np.ndarray) -> np.ndarray:
+    """Distance [m] from each quad centre (..., N, 3) to each sphere's surface -> (..., N, M)."""
+    return np.linalg.norm(positions[..., :, None, :] - centers, axis=-1) - radii
+
+
+class DistanceMonitor:
+    """Call `update(time)` after each `mj_step`, or `update_batch` with the samples of several."""
+
+    def __init__(self, scene: Scene, safety_distance: float = 1.5):
+        self._qpos = scene.data.qpos
+        self._pos = scene.qpos_adr[:, None] + np.arange(3)
+        self._dt = float(scene.model.opt.timestep)
+        n = scene.n_agents
+        self._i, self._j = np.triu_indices(n, k=1)
+        self._centers = scene.obstacle_centers
+        self._radii = scene.obstacle_radii
+        self.safety_distance = safety_distance
+        self.pair_minimum = np.full(len(self._i), np.inf)  # per pair (i < j), physics rate
+        self.min_pair_distance = np.inf
+        self.min_pair: tuple[int, int] | None = None
+        self.min_pair_time: float | None = None
+        self.safety_violation_time = 0.0
+        self.min_obstacle_clearance = np.inf if len(self._radii) else None
+        self.min_obstacle_pair: tuple[int, int] | None = None
+        self.min_obstacle_time: float | None = None
+
+    def pair_minima(self) -> dict[str, float]:
+        """{"Q12": minimum distance [m], ...} with the thesis' pair labels."""
+        return {f"Q{i + 1}{j + 1}": float(d) for i, j, d in zip(self._i, self._j, self.pair_minimum)}
+
+    def update(self, time: float) -> None:
+        """Take the sample of the current physics state at `time` [s]."""
+        self.update_batch(np.array([time]), self._qpos[self._pos][None])
+
+    def update_batch(self, times: np.ndarray, positions: np.ndarray) -> None:
+        """Take S samples at once: times (S,) [s], quad centres (S, N, 3) [m], in time order
+        (the same result as S calls of `update`)."""
+        if len(self._i):
+            d = pair_distances(positions, self._i, self._j)  # (S, P)
+            np.minimum(self.pair_minimum, d.min(axis=0), out=self.pair_minimum)
+            closest = d.min(axis=1)
+            s = int(np.argmin(closest))  # first sample of the smallest distance
+            if closest[s] < self.min_pair_distance:
+                k = int(np.argmin(d[s]))
+                self.min_pair_distance = float(d[s, k])
+                self.min_pair = (int(self._i[k]) + 1, int(self._j[k]) + 1)
+                self.min_pair_time = float(times[s])
+            self.safety_violation_time += self._dt * int(np.count_nonzero(closest < self.safety_distance))
+        if len(self._radii):
+            clearance = surface_clearances(positions, self._centers, self._radii)  # (S, N, M)
+            flat = clearance.reshape(len(times), -1)
+            closest = flat.min(axis=1)
+            s = int(np.argmin(closest))
+            if closest[s] < self.min_obstacle_clearance:
+                a, o = np.unravel_index(int(np.argmin(flat[s])), clearance.shape[1:])
+                self.min_obstacle_clearance = float(clearance[s, a, o])
+                self.min_obstacle_pair = (int(a) + 1, int(o) + 1)
+                self.min_obstacle_time = float(times[s])

@@ -1,0 +1,113 @@
+"""Run metrics: formation, consensus time, distances, angles, solver statistics.
+
+Consensus time (BRIEF §10; the thesis: "the time it took for the quadcopters
+to reach the desired geometric formation in the x-y plane and reached the
+desired altitude").  Our definition: the formation error at time t is
+
+    e(t) = max_i max( |(p_i - p_bar) - (o_i - o_bar)|_xy , |z_i - z_d,i| ),
+
+p_bar and o_bar being the team's mean position and mean slot offset (the
+formation is leaderless, so slots are relative to the team's centre); the
+consensus time is the first control instant after which e stays at or
+below the tolerance (default 0.05 m) until the end of the run, or None.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from mjdmc.control.feedback.linear_model import AXES
+
+DEFAULT_CONSENSUS_TOLERANCE = 0.05  # [m]
+
+
+def formation_error(position: np.ndarray, offsets: np.ndarray, altitudes: np.ndarray) -> np.ndarray:
+    """(T,) formation error e(t) [m] of positions (T, N, 3)."""
+    xy = position[:, :, :2] - position[:, :, :2].mean(axis=1, keepdims=True)
+    slots = offsets - offsets.mean(axis=0)
+    planar = np.linalg.norm(xy - slots, axis=2)
+    vertical = np.abs(position[:, :, 2] - altitudes)
+    return np.maximum(planar, vertical).max(axis=1)
+
+
+def consensus_time(time: np.ndarray, error: np.ndarray, tolerance: float = DEFAULT_CONSENSUS_TOLERANCE) -> float | None:
+    """First time after which `error` stays <= tolerance; None if it ends above."""
+    above = np.flatnonzero(error > tolerance)
+    if len(above) == 0:
+        return float(time[0])
+    if above[-1] == len(error) - 1:
+        return None
+    return float(time[above[-1] + 1])
+
+
+def solve_time_stats(solve_time: np.ndarray) -> dict[str, dict[str, float]] | None:
+    """Per axis: mean, p50, p99 of the per-step computation time [ms] over all agents and steps,
+    from solve_time (T, N, 4) [s]; None if the controller reported none (NaN)."""
+    if solve_time.size == 0 or np.isnan(solve_time).all():
+        return None
+    stats = {}
+    for k, axis in enumerate(AXES):
+        samples = solve_time[:, :, k].reshape(-1) * 1e3
+        stats[axis] = {"mean": float(samples.mean()), "p50": float(np.percentile(samples, 50)),
+                       "p99": float(np.percentile(samples, 99))}
+    return stats
+
+
+def last_constraint_time(traj: dict) -> float | None:
+    """The last control instant [s] at which some agent had an active output constraint (None: never)."""
+    active = traj.get("constraint_active")
+    if active is None or not np.any(active):
+        return None
+    return float(traj["time"][np.flatnonzero(np.asarray(active).any(axis=(1, 2)))[-1]])
+
+
+def flipped_agents(euler: np.ndarray) -> list[int]:
+    """1-based agents whose roll or pitch exceeded pi/2 in magnitude at some control sample
+    (the body turned upside down; euler (T, N, 3) [rad], Z-Y-X)."""
+    return [int(i) + 1 for i in np.flatnonzero((np.abs(euler[:, :, :2]) > np.pi / 2).any(axis=(0, 2)))]
+
+
+def summarise(name: str, traj: dict, sim, offsets: np.ndarray, altitudes: np.ndarray, wall_time: float,
+              counters: dict[str, int | None] | None = None, tolerance: float = DEFAULT_CONSENSUS_TOLERANCE) -> dict:
+    """The metrics of one run (positions from MuJoCo's state, distances at physics rate); `offsets`
+    (N, 2) and `altitudes` (N,) the formation's slots; `counters` the controller's run totals
+    (`mjdmc.control.protocol.COUNTERS`, None where it does not count)."""
+    counters = counters or {}
+    duration = float(len(traj["time"]) * sim.control_period)
+    error = formation_error(traj["position"], offsets, altitudes)
+    dist = sim.distances
+    euler, inputs = traj["euler"], traj["inputs"]
+    return {
+        "scenario": name,
+        "n_agents": int(traj["position"].shape[1]),
+        "duration_s": duration,
+        "consensus_tolerance_m": tolerance,
+        "consensus_time_s": consensus_time(traj["time"], error, tolerance),
+        "min_pair_distance_m": dist.min_pair_distance if dist.min_pair else None,
+        "min_pair": list(dist.min_pair) if dist.min_pair else None,
+        "min_pair_time_s": dist.min_pair_time,
+        "pair_min_distance_m": dist.pair_minima(),
+        "safety_violation_s": dist.safety_violation_time,
+        "min_obstacle_clearance_m": dist.min_obstacle_clearance,
+        "quad_contacts": sim.contacts.counts.quad_steps,
+        "obstacle_contacts": sim.contacts.counts.obstacle_steps,
+        "max_abs_roll_rad": float(np.max(np.abs(euler[:, :, 0]))),
+        "max_abs_pitch_rad": float(np.max(np.abs(euler[:, :, 1]))),
+        "flipped_agents": flipped_agents(euler),
+        "last_constraint_active_s": last_constraint_time(traj),
+        "final_formation_error_m": float(error[-1]),
+        "final_yaw_rad": euler[-1, :, 2].tolist(),
+        "max_abs_input": {a: float(np.max(np.abs(inputs[:, :, k]))) for k, a in enumerate(AXES)},
+        "qp_failures": counters.get("softened"),
+        "qp_inexact": counters.get("inexact"),
+        "saturated_rotor_commands": sim.saturated_rotor_commands,
+        "solve_time_ms": solve_time_stats(traj["solve_time"]) if "solve_time" in traj else None,
+        "wall_time_s": wall_time,
+        "realtime_factor": duration / wall_time if wall_time > 0 else None,
+    }
+
+
+def pair_minima_lines(results: dict[str, dict]) -> list[str]:
+    """Markdown bullets: each run's closest approach of every pair (from `pair_min_distance_m`)."""
+    return [f"- {name}: " + ", ".join(f"{k} {v:.3f}" for k, v in m["pair_min_distance_m"].items())
+            for name, m in results.items()]

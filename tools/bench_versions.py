@@ -1,0 +1,67 @@
+"""Closed-loop speed of two checkouts of mjdmc side by side, in one run (alternating subprocesses).
+
+    .venv/bin/python tools/bench_versions.py OLD_CHECKOUT NEW_CHECKOUT [--agents 4 16 64]
+        [--scenes crowded spread] [--timestep 0.004166666666666667] [--duration 10] [--repeats 5]
+
+Each measurement is one subprocess with PYTHONPATH set to the checkout, flying
+`mjdmc.bench_scene.ring_scenario(N, timestep, duration, scene)` through
+`mjdmc.run.simulate` and printing its loop wall time; the two checkouts take
+turns, so machine load affects both alike.  Prints, per scene and N, the
+median wall times, real-time factors and the ratio new / old.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+
+PROBE = """
+import json, sys
+from mjdmc.bench_scene import ring_scenario
+from mjdmc.run import simulate
+n, timestep, duration, scene = int(sys.argv[1]), float(sys.argv[2]), float(sys.argv[3]), sys.argv[4]
+m = simulate(ring_scenario(n, timestep, duration, scene)).metrics
+print(json.dumps({"wall": m["wall_time_s"], "min_pair": m["min_pair_distance_m"], "failures": m["qp_failures"]}))
+"""
+
+
+def measure(checkout: str, n: int, timestep: float, duration: float, scene: str) -> dict:
+    env = dict(os.environ, PYTHONPATH=checkout, MUJOCO_GL="disable")
+    out = subprocess.run([sys.executable, "-c", PROBE, str(n), repr(timestep), repr(duration), scene], env=env,
+                         capture_output=True, text=True, check=True, cwd="/tmp")
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("old")
+    parser.add_argument("new")
+    parser.add_argument("--agents", type=int, nargs="+", default=[4, 16, 64])
+    parser.add_argument("--scenes", nargs="+", default=["crowded", "spread"])
+    parser.add_argument("--timestep", type=float, default=1 / 240)
+    parser.add_argument("--duration", type=float, default=10.0)
+    parser.add_argument("--repeats", type=int, default=5)
+    args = parser.parse_args()
+    print(f"| scene | N | old wall [s] (× real time) | new wall [s] (× real time) | new / old | "
+          f"min pair old / new [m] | QP failures old / new |")
+    print("|---|---|---|---|---|---|---|")
+    for scene in args.scenes:
+        for n in args.agents:
+            runs = {"old": [], "new": []}
+            for _ in range(args.repeats):
+                for which in ("old", "new"):
+                    runs[which].append(measure(getattr(args, which), n, args.timestep, args.duration, scene))
+            wall = {k: statistics.median(r["wall"] for r in v) for k, v in runs.items()}
+            first = {k: v[0] for k, v in runs.items()}
+            print(f"| {scene} | {n} | {wall['old']:.2f} ({args.duration / wall['old']:.1f}) | "
+                  f"{wall['new']:.2f} ({args.duration / wall['new']:.1f}) | {wall['new'] / wall['old']:.2f} | "
+                  f"{first['old']['min_pair']:.3f} / {first['new']['min_pair']:.3f} | "
+                  f"{first['old']['failures']} / {first['new']['failures']} |", flush=True)
+
+
+if __name__ == "__main__":
+    main()
