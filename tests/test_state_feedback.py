@@ -40,7 +40,7 @@ def test_mujoco_convention_flips_the_gravity_coupling_of_x_and_y():
 
 
 def test_thesis_gains_destabilise_the_mujoco_plant():
-    """BRIEF §1: Table 6.1's K_x on the plant MuJoCo really is gives an unstable loop."""
+    """(3.27)-(3.28): Table 6.1's K_x on the plant MuJoCo really is gives an unstable loop."""
     mujoco = axis_models(2.0, 9.81, "mujoco")
     acl = mujoco["x"].A - mujoco["x"].B @ np.array([TABLE_6_1["x"]])
     assert np.max(np.linalg.eigvals(acl).real) > 0

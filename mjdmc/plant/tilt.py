@@ -12,7 +12,7 @@ We therefore give the x and y loops the tilt expressed in the world frame,
     phi_w   = -sin(psi) theta + cos(psi) phi      (y_ddot = -g phi_w)
 
 and rotate their commanded angular accelerations back through psi before
-they reach the mixer (BRIEF §11).  At psi = 0 both frames coincide.
+they reach the mixer (yaw handling: docs/plant.md, "Yaw").  At psi = 0 both frames coincide.
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """Run metrics: formation, consensus time, distances, angles, solver statistics.
 
-Consensus time (BRIEF §10; the thesis: "the time it took for the quadcopters
+Consensus time (the thesis leaves it undefined; Table 6.2 and §6.2: "the time it took for the quadcopters
 to reach the desired geometric formation in the x-y plane and reached the
 desired altitude").  Our definition: the formation error at time t is
 

@@ -3,7 +3,7 @@
 G is the n_p x n_u lower-triangular Toeplitz matrix of the step response
 coefficients g_1..g_np: G[k, q] = g_(k-q+1) for k >= q, else 0.
 
-Move suppression (BRIEF §5, text after (4.9)): the thesis "multiplies the
+Move suppression (the text after (4.9)): the thesis "multiplies the
 diagonals of G^T G by lambda", i.e. the Hessian of the tracking cost is
 H = G^T G + R with R = (lambda - 1) diag(G^T G).
 """

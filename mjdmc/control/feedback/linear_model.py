@@ -1,6 +1,6 @@
 """The per-axis linear models (3.27)-(3.30) and their zero-order-hold discretisation.
 
-Sign convention (BRIEF §1).  The thesis writes x_ddot = -g theta (3.27) and
+Sign convention ((3.27)-(3.28); docs/plant.md).  The thesis writes x_ddot = -g theta (3.27) and
 y_ddot = +g phi (3.28).  In MuJoCo's z-up right-handed world with Z-Y-X
 Euler angles, a positive pitch tilts the thrust towards +x and a positive
 roll towards -y, so the plant really follows
