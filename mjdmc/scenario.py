@@ -28,12 +28,25 @@ Overrides: `key.path=value` where value is a TOML value (a bare word is a
 string); list items are addressed by 1-based position, as agents are
 numbered: `agents.2.start=[0, 0, 0, 0]`, `avoidance.directions.1=y`,
 `control.move_suppression.z=1.1` (a single lambda becomes a table first).
+
+Limits (docs/cli.md): `name` is a plain file name (it is the default output
+folder `out/<name>`); `duration` is a whole number of control periods, at
+least one; `seed` >= 0; `control.sample_time` <= MAX_SAMPLE_TIME;
+`physics.timestep` divides it into at most MAX_SUBSTEPS steps and is at
+least MIN_TIMESTEP; so that a run fits in memory, at most MAX_AGENTS
+agents, horizons up to MAX_PREDICTION_HORIZON and MAX_CONTROL_HORIZON,
+agents x n_p x n_u <= MAX_CONTROLLER_SIZE and agents x duration /
+sample_time <= MAX_AGENT_PERIODS.
 """
 
 from __future__ import annotations
 
 import copy
+import math
+import os
 import tomllib
+import unicodedata
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -49,6 +62,7 @@ from mjdmc.control.linear_model import AXES
 from mjdmc.control.team import FormationConfig
 from mjdmc.errors import ConfigError
 from mjdmc.plant.scene import Obstacle
+from mjdmc.sim.loop import whole_periods
 
 NUMBER = "a number"
 INTEGER = "an integer"
@@ -70,6 +84,18 @@ SCHEMA: dict[str, Any] = {
     "obstacles": [{"center": "vector3", "radius": NUMBER}],
 }
 REQUIRED = ("name", "duration", "topology", "agents")
+REQUIRED_IN = {"topology": ("adjacency",)}  # required keys of tables
+
+# Upper bounds that keep a run within about 1.5 GB of memory (measured: docs/cli.md).
+MAX_AGENTS = 512
+MAX_PREDICTION_HORIZON = 2000  # n_p [steps]: 100 s of prediction at delta = 0.05 s
+MAX_CONTROL_HORIZON = 50  # n_u [moves]
+MAX_CONTROLLER_SIZE = 4_000_000  # agents x n_p x n_u: the controllers' matrices (about 270 bytes each)
+MAX_AGENT_PERIODS = 2_000_000  # agents x control periods: the time series (about 0.8 kB each)
+MIN_TIMESTEP = 1e-5  # [s] physics step
+MAX_SUBSTEPS = 10_000  # physics steps per control period
+MAX_SAMPLE_TIME = 1.0  # [s] control period delta (the thesis: 0.05 s)
+MAX_NAME_LENGTH = 100  # characters of `name`, a folder name
 
 
 @dataclass(frozen=True)
@@ -109,12 +135,31 @@ class Scenario:
 
 
 def _is_number(v) -> bool:
-    return isinstance(v, (int, float)) and not isinstance(v, bool) and np.isfinite(v)
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        return False
+    try:
+        return math.isfinite(v)
+    except OverflowError:  # an integer beyond the float range
+        return False
+
+
+def _show(value) -> str:
+    """`repr(value)`, shortened to one readable line for an error message."""
+    try:
+        text = repr(value)
+    except ValueError:  # an integer with more digits than Python prints
+        text = f"an integer of about {value.bit_length() * 0.30103:.0f} digits"
+    return text if len(text) <= 80 else text[:77] + "..."
+
+
+def _key(key: str) -> str:
+    """A key as written, or quoted when it holds characters that do not print (a newline)."""
+    return key if key.isprintable() and key else repr(key)
 
 
 def _check(path: str, kind: str, value) -> None:
     def fail(expected: str):
-        raise ConfigError(f"{path}: expected {expected}, got {value!r}")
+        raise ConfigError(f"{path}: expected {expected}, got {_show(value)}")
 
     if kind == NUMBER and not _is_number(value):
         fail(NUMBER)
@@ -126,7 +171,7 @@ def _check(path: str, kind: str, value) -> None:
         if isinstance(value, dict):
             for key, v in value.items():
                 if key not in AXES:
-                    raise ConfigError(f"{path}.{key}: unknown key (expected one of {list(AXES)})")
+                    raise ConfigError(f"{path}.{_key(key)}: unknown key (expected one of {list(AXES)})")
                 _check(f"{path}.{key}", NUMBER, v)
             missing = [a for a in AXES if a not in value]
             if missing:
@@ -161,25 +206,28 @@ def validate_tree(tree: dict) -> None:
             raise ConfigError(f"{key}: missing (required)")
     for key, value in tree.items():
         if key not in SCHEMA:
-            raise ConfigError(f"{key}: unknown key (expected one of {sorted(SCHEMA)})")
+            raise ConfigError(f"{_key(key)}: unknown key (expected one of {sorted(SCHEMA)})")
         spec = SCHEMA[key]
         if isinstance(spec, dict):
             if not isinstance(value, dict):
-                raise ConfigError(f"{key}: expected a table, got {value!r}")
+                raise ConfigError(f"{key}: expected a table, got {_show(value)}")
+            for required in REQUIRED_IN.get(key, ()):
+                if required not in value:
+                    raise ConfigError(f"{key}.{required}: missing (required)")
             for sub, v in value.items():
                 if sub not in spec:
-                    raise ConfigError(f"{key}.{sub}: unknown key (expected one of {sorted(spec)})")
+                    raise ConfigError(f"{key}.{_key(sub)}: unknown key (expected one of {sorted(spec)})")
                 _check(f"{key}.{sub}", spec[sub], v)
         elif isinstance(spec, list):
             if not isinstance(value, list) or not all(isinstance(v, dict) for v in value):
-                raise ConfigError(f"{key}: expected an array of tables [[{key}]], got {value!r}")
+                raise ConfigError(f"{key}: expected an array of tables [[{key}]], got {_show(value)}")
             for i, item in enumerate(value, start=1):
                 for required in spec[0]:
                     if required not in item:
                         raise ConfigError(f"{key}.{i}.{required}: missing (required)")
                 for sub, v in item.items():
                     if sub not in spec[0]:
-                        raise ConfigError(f"{key}.{i}.{sub}: unknown key (expected one of {sorted(spec[0])})")
+                        raise ConfigError(f"{key}.{i}.{_key(sub)}: unknown key (expected one of {sorted(spec[0])})")
                     _check(f"{key}.{i}.{sub}", spec[0][sub], v)
         else:
             _check(key, spec, value)
@@ -187,6 +235,10 @@ def validate_tree(tree: dict) -> None:
 
 def parse_override(text: str) -> tuple[list[str], Any]:
     """`a.b.2=value` -> (["a", "b", "2"], parsed TOML value; a bare word is a string)."""
+    if not isinstance(text, str):
+        raise ConfigError(f"overrides: expected strings 'key.path=value', got {_show(text)}")
+    if "\n" in text or "\r" in text:
+        raise ConfigError(f"--set {text!r}: expected key.path=value on one line")
     if "=" not in text:
         raise ConfigError(f"--set {text}: expected key.path=value")
     key, raw = text.split("=", 1)
@@ -195,7 +247,7 @@ def parse_override(text: str) -> tuple[list[str], Any]:
         raise ConfigError(f"--set {text}: expected key.path=value")
     try:
         value = tomllib.loads(f"v = {raw.strip()}")["v"]
-    except tomllib.TOMLDecodeError:
+    except (tomllib.TOMLDecodeError, ValueError):  # ValueError: an integer too long to read
         value = raw.strip()
     return parts, value
 
@@ -228,33 +280,122 @@ def apply_override(tree: dict, parts: list[str], value) -> None:
             raise ConfigError(f"--set {where}: {'.'.join(path[:-1])} is not a table or a list")
 
 
-def load_scenario(path: Path | str, overrides: list[str] = ()) -> Scenario:
-    """Read, override and validate a scenario file."""
-    path = Path(path)
-    if not path.is_file():
-        raise ConfigError(f"scenario: file not found: {path}")
-    try:
-        tree = tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as err:
-        raise ConfigError(f"scenario: invalid TOML in {path}: {err}") from None
-    tree = copy.deepcopy(tree)
+def load_scenario(path: Path | str, overrides: Iterable[str] = ()) -> Scenario:
+    """Read, override and validate a scenario file (`overrides`: a list of "key.path=value")."""
+    if isinstance(overrides, (str, bytes)) or not isinstance(overrides, Iterable):
+        raise ConfigError(f"overrides: expected a list of 'key.path=value' strings, got {_show(overrides)}")
+    overrides = list(overrides)
+    tree = copy.deepcopy(_read_toml(path))
     for text in overrides:
         apply_override(tree, *parse_override(text))
     return scenario_from_tree(tree)
 
 
+def _read_toml(path: Path | str) -> dict:
+    """The parsed scenario file; every way of not being a readable UTF-8 TOML file is a ConfigError."""
+    if not isinstance(path, (str, os.PathLike)) or str(path) == "":
+        raise ConfigError(f"scenario: expected the path of a TOML file, got {_show(path)}")
+    path = Path(path)
+    try:
+        data = path.read_bytes()
+    except IsADirectoryError:
+        raise ConfigError(f"scenario: expected a TOML file, got a folder: {path}") from None
+    except FileNotFoundError:
+        raise ConfigError(f"scenario: file not found: {path}") from None
+    except (OSError, ValueError) as err:  # ValueError: a NUL byte in the path
+        raise ConfigError(f"scenario: cannot read {path} ({getattr(err, 'strerror', None) or err})") from None
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as err:
+        raise ConfigError(f"scenario: {path} is not UTF-8 text (byte 0x{data[err.start]:02x} at offset "
+                          f"{err.start}); TOML files are UTF-8") from None
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as err:
+        raise ConfigError(f"scenario: invalid TOML in {path}: {err}") from None
+    except ValueError as err:  # an integer with more digits than Python reads
+        raise ConfigError(f"scenario: invalid TOML in {path}: {str(err).split(':')[0]}") from None
+
+
+def check_name(name: str) -> str:
+    """`name` is the default output folder `out/<name>`: a plain file name, nothing that leaves `out/`."""
+    if (name in ("", ".", "..") or "/" in name or "\\" in name or os.path.isabs(name)
+            or len(name) > MAX_NAME_LENGTH or any(unicodedata.category(c) == "Cc" for c in name)):
+        raise ConfigError(f"name: expected a plain file name (it is the default output folder out/<name>): "
+                          f"1 to {MAX_NAME_LENGTH} characters, no '/', '\\' or control character, not '.' "
+                          f"or '..', got {_show(name)}")
+    return name
+
+
+def _check_agents(n: int) -> None:
+    if not 1 <= n <= MAX_AGENTS:
+        raise ConfigError(f"agents: expected 1 to {MAX_AGENTS} agents [[agents]] (the limit keeps a run in "
+                          f"memory), got {n}")
+
+
+def _check_control(ctl: dict, n_agents: int) -> None:
+    """Horizons within memory, per-axis move suppression >= 1 (named by axis)."""
+    for key, most in (("prediction_horizon", MAX_PREDICTION_HORIZON), ("control_horizon", MAX_CONTROL_HORIZON)):
+        if key in ctl and not 1 <= ctl[key] <= most:
+            raise ConfigError(f"control.{key}: expected an integer in [1, {most}] (the limit keeps the dynamic "
+                              f"matrices in memory), got {_show(ctl[key])}")
+    n_p = ctl.get("prediction_horizon", DmcConfig.prediction_horizon)
+    n_u = ctl.get("control_horizon", DmcConfig.control_horizon)
+    if n_agents * n_p * n_u > MAX_CONTROLLER_SIZE:
+        raise ConfigError(f"control.prediction_horizon: expected agents x n_p x n_u <= {MAX_CONTROLLER_SIZE} (the "
+                          f"controllers' matrices in memory), got {n_agents} x {n_p} x {n_u} = "
+                          f"{n_agents * n_p * n_u}; shorten control.prediction_horizon or control.control_horizon, "
+                          f"or fly fewer agents")
+    lam = ctl.get("move_suppression", 1.001)
+    for key, value in (lam.items() if isinstance(lam, dict) else [(None, lam)]):
+        if not value >= 1:
+            where = "control.move_suppression" + (f".{key}" if key else "")
+            raise ConfigError(f"{where}: expected a number >= 1 (the thesis uses 1.001), got {value}")
+
+
+def _check_timing(duration: float, timestep: float, sample_time: float, n_agents: int) -> None:
+    """A whole number of physics steps per control period and of control periods per run, within memory."""
+    if not sample_time <= MAX_SAMPLE_TIME:
+        raise ConfigError(f"control.sample_time: expected at most {MAX_SAMPLE_TIME} s, got {sample_time}")
+    substeps = whole_periods(sample_time, timestep) if MIN_TIMESTEP <= timestep <= sample_time else None
+    if not substeps or substeps > MAX_SUBSTEPS:
+        raise ConfigError(f"physics.timestep: expected a divisor of control.sample_time = {sample_time} s (a "
+                          f"whole number of physics steps per control period, at most {MAX_SUBSTEPS}) of at least "
+                          f"{MIN_TIMESTEP} s, got {timestep}")
+    if not duration >= sample_time:
+        raise ConfigError(f"duration: expected at least one control period (control.sample_time = {sample_time} s), "
+                          f"got {duration}")
+    most = MAX_AGENT_PERIODS // n_agents * sample_time
+    if duration > most:
+        raise ConfigError(f"duration: expected at most {most:g} s for {n_agents} agents at control.sample_time = "
+                          f"{sample_time} s ({MAX_AGENT_PERIODS} agent control periods fit in memory), got {duration}")
+    if whole_periods(duration, sample_time) is None:
+        raise ConfigError(f"duration: expected a whole number of control periods (control.sample_time = "
+                          f"{sample_time} s), got {duration} ({duration / sample_time:.4g} periods)")
+
+
 def scenario_from_tree(tree: dict) -> Scenario:
     """Build a validated `Scenario` from a parsed TOML tree."""
+    if not isinstance(tree, dict):
+        raise ConfigError(f"scenario: expected a table of keys, got {_show(tree)}")
     validate_tree(tree)
+    check_name(tree["name"])
     starts = tuple(tuple(float(v) for v in a["start"]) for a in tree["agents"])
     n = len(starts)
+    _check_agents(n)
     if not tree["duration"] > 0:
         raise ConfigError(f"duration: expected a positive number of seconds, got {tree['duration']}")
+    seed = tree.get("seed", 0)
+    if seed < 0:
+        raise ConfigError(f"seed: expected an integer >= 0, got {seed}")
+    ctl = dict(tree.get("control", {}))
+    _check_control(ctl, n)
     adjacency = tree["topology"]["adjacency"]
     validate_adjacency(adjacency, n)
-    ctl = dict(tree.get("control", {}))
     limits = ControlLimits(torque=float(ctl.pop("torque_limit", 12.0)), thrust=float(ctl.pop("thrust_limit", 20.0)))
     control = DmcConfig(limits=limits, **ctl)
+    timestep = float(tree.get("physics", {}).get("timestep", 0.002))
+    _check_timing(float(tree["duration"]), timestep, control.sample_time, n)
     form = dict(tree.get("formation", {}))
     if "offsets" in form:
         form["offsets"] = tuple(tuple(p) for p in form["offsets"])
@@ -274,5 +415,5 @@ def scenario_from_tree(tree: dict) -> Scenario:
                       for o in tree.get("obstacles", []))
     return Scenario(name=tree["name"], starts=starts, adjacency=tuple(map(tuple, adjacency)),
                     formation=formation, control=control, avoidance=avoidance, obstacles=obstacles,
-                    duration=float(tree["duration"]), timestep=float(tree.get("physics", {}).get("timestep", 0.002)),
-                    seed=int(tree.get("seed", 0)), start_jitter=jitter, description=tree.get("description", ""))
+                    duration=float(tree["duration"]), timestep=timestep,
+                    seed=int(seed), start_jitter=jitter, description=tree.get("description", ""))

@@ -122,7 +122,7 @@ def test_bad_dmc_configuration_is_rejected():
         DmcConfig(control_horizon=0)
     with pytest.raises(ConfigError, match="control.setpoint_filter"):
         DmcConfig(setpoint_filter=1.0)
-    with pytest.raises(ConfigError, match="topology.consensus"):
+    with pytest.raises(ConfigError, match="^control.consensus: expected one of"):
         DmcConfig(consensus="mean")
     with pytest.raises(ConfigError, match="control.move_suppression: expected a number or a table"):
         DmcConfig(move_suppression={"x": 1.1})

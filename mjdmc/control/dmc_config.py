@@ -72,4 +72,4 @@ class DmcConfig:
         if self.engine not in ENGINES:
             raise ConfigError(f"control.engine: expected one of {ENGINES}, got {self.engine!r}")
         if self.consensus not in CONSENSUS_READINGS:
-            raise ConfigError(f"topology.consensus: expected one of {CONSENSUS_READINGS}, got {self.consensus!r}")
+            raise ConfigError(f"control.consensus: expected one of {CONSENSUS_READINGS}, got {self.consensus!r}")

@@ -32,6 +32,15 @@ class Trajectory:
         return {k: np.asarray(v) for k, v in self.__dict__.items()}
 
 
+PERIOD_TOLERANCE = 1e-9  # relative: how close a ratio must be to a whole number
+
+
+def whole_periods(duration: float, period: float) -> int | None:
+    """round(duration / period) when `duration` is that whole number of periods (to rounding), else None."""
+    k = round(duration / period)
+    return k if abs(k * period - duration) <= PERIOD_TOLERANCE * max(1.0, abs(duration)) else None
+
+
 def fly(sim: Simulation, controller: TeamController, duration: float,
         on_step: Callable[[float, AgentStates, np.ndarray], None] | None = None) -> Trajectory:
     """Run the closed loop for `duration` seconds of simulated time.
@@ -39,7 +48,10 @@ def fly(sim: Simulation, controller: TeamController, duration: float,
     `on_step(time, states, inputs)` is called with each control step's sample (read only)."""
     if not duration > 0:
         raise ConfigError(f"duration: expected a positive number of seconds, got {duration}")
-    steps = int(round(duration / sim.control_period))
+    steps = whole_periods(duration, sim.control_period)
+    if not steps:  # never rounded: a run is a whole number of control periods
+        raise ConfigError(f"duration: expected a whole number (>= 1) of control periods of {sim.control_period} s, "
+                          f"got {duration}")
     log = Trajectory()
     for _ in range(steps):
         states = sim.observe()
