@@ -1,42 +1,98 @@
 """Command line: `mjdmc run SCENARIO.toml`, `mjdmc reproduce`, `mjdmc bench`.
 
-Exit codes: 0 success, 2 bad input (one line naming the field), 1 runtime failure.
+Exit codes (docs/cli.md): 0 success, 2 bad input (one line naming the field,
+before any simulation), 1 runtime failure, 130 / 143 interrupted by SIGINT /
+SIGTERM (partial outputs removed).
 """
 
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
+import threading
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 from mjdmc.errors import ConfigError, MjdmcError
 
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse whose errors are one line, `mjdmc: error: ...`, exit 2 (no usage block)."""
+
+    def error(self, message: str):
+        self.exit(2, f"mjdmc: error: {_one_line(message)} (see {self.prog} --help)\n")
+
+
+def _path(text: str) -> Path:
+    """A command-line path; an empty one is an error (Path('') would be the current folder)."""
+    if not text:
+        raise argparse.ArgumentTypeError("expected a path, got ''")
+    return Path(text)
+
+
+def _one_line(message: str) -> str:
+    return str(message).replace("\r", "\\r").replace("\n", "\\n")
+
+
+class _Signalled(BaseException):
+    """SIGINT or SIGTERM arrived: unwinds the run so that its partial outputs are removed."""
+
+    def __init__(self, signum: int):
+        super().__init__(signum)
+        self.signum = signum
+
+
+@contextmanager
+def _stop_on_signals() -> Iterator[None]:
+    """SIGINT and SIGTERM raise `_Signalled` (once: later ones are ignored while cleaning up)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def unwind(signum, frame):
+        for s in STOP_SIGNALS:
+            signal.signal(s, signal.SIG_IGN)
+        raise _Signalled(signum)
+
+    # a signal that was ignored when mjdmc started (a background job of a script) stays ignored
+    previous = {s: signal.signal(s, unwind) for s in STOP_SIGNALS if signal.getsignal(s) is not signal.SIG_IGN}
+    try:
+        yield
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+
 
 def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="mjdmc", description=__doc__.splitlines()[0])
+    parser = _Parser(prog="mjdmc", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
     run = sub.add_parser("run", help="fly a scenario file headless and write its outputs")
-    run.add_argument("scenario", type=Path, help="scenario file (TOML)")
-    run.add_argument("--out", type=Path, help="output folder (default out/<scenario name>)")
+    run.add_argument("scenario", type=_path, help="scenario file (TOML)")
+    run.add_argument("--out", type=_path, help="output folder (default out/<scenario name>); an existing "
+                     "folder is replaced only if mjdmc wrote it")
     run.add_argument("--duration", type=float, help="override the simulated seconds")
     run.add_argument("--seed", type=int, help="override the seed")
     run.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY.PATH=VALUE",
                      help="override a scenario key (repeatable); list items by 1-based number")
-    run.add_argument("--rerun", type=Path, metavar="PATH.rrd", help="stream the run to a Rerun recording")
+    run.add_argument("--rerun", type=_path, metavar="PATH.rrd", help="stream the run to a Rerun recording")
     run.add_argument("--spawn", action="store_true", help="stream the run to a Rerun viewer started for it")
     run.add_argument("--connect", metavar="URL",
                      help="stream the run to a running Rerun viewer (e.g. rerun+http://127.0.0.1:9876/proxy)")
     run.add_argument("--plots", action="store_true", help="write the thesis' figure set (PNG) in the output folder")
     run.add_argument("--quiet", action="store_true", help="no progress bar or summary")
     rep = sub.add_parser("reproduce", help="fly every thesis scenario and write REPORT.md beside the thesis")
-    rep.add_argument("--out", type=Path, default=Path("out") / "reproduction", help="output folder")
+    rep.add_argument("--out", type=_path, default=Path("out") / "reproduction", help="output folder")
     rep.add_argument("--jobs", type=int, default=2, help="parallel processes (default 2)")
     rep.add_argument("--only", nargs="+", metavar="NAME", help="only these scenarios of scenarios/thesis/")
     rep.add_argument("--duration", type=float, help="override every scenario's simulated seconds (short checks)")
     rep.add_argument("--perturbed", type=int, default=2,
                      help="extra runs per scenario with jittered starts, to measure robustness (default 2)")
     rep.add_argument("--jitter", type=float, default=0.001, help="their start offsets' standard deviation [m]")
-    rep.add_argument("--doc", type=Path, metavar="PATH.md",
+    rep.add_argument("--doc", type=_path, metavar="PATH.md",
                      help="also write the report there, with figures copied beside it")
     bench = sub.add_parser("bench", help="measure solver, controller and closed-loop speed (BENCHMARKS.md)")
     bench.add_argument("--quick", action="store_true", help="2 s runs, one repeat, 240 Hz only (under a minute)")
@@ -45,32 +101,42 @@ def _parser() -> argparse.ArgumentParser:
     bench.add_argument("--scene", dest="scenes", nargs="+", choices=["crowded", "spread"],
                        help="benchmark rings (default both; see mjdmc.bench_scene)")
     bench.add_argument("--repeats", type=int, help="runs per measurement, the median is reported (default 3)")
-    bench.add_argument("--json", type=Path, default=Path("out") / "bench.json", help="results file")
-    bench.add_argument("--markdown", type=Path, metavar="BENCHMARKS.md",
+    bench.add_argument("--json", type=_path, default=Path("out") / "bench.json", help="results file")
+    bench.add_argument("--markdown", type=_path, metavar="BENCHMARKS.md",
                        help="write the table between the bench markers of this file")
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = _parser().parse_args(argv)
+    try:
+        args = _parser().parse_args(argv)
+    except SystemExit as done:  # --help, or a one-line usage error
+        return done.code if isinstance(done.code, int) else 2
     try:
         if args.command == "run":
-            return _run(args)
+            with _stop_on_signals():
+                return _run(args)
         if args.command == "reproduce":
             return _reproduce(args)
         if args.command == "bench":
             return _bench(args, argv)
     except ConfigError as err:
-        print(f"mjdmc: error: {err}", file=sys.stderr)
+        print(f"mjdmc: error: {_one_line(err)}", file=sys.stderr)
         return 2
     except MjdmcError as err:
-        print(f"mjdmc: failed: {err}", file=sys.stderr)
+        print(f"mjdmc: failed: {_one_line(err)}", file=sys.stderr)
         return 1
+    except (_Signalled, KeyboardInterrupt) as stop:
+        signum = stop.signum if isinstance(stop, _Signalled) else signal.SIGINT
+        print(f"mjdmc: interrupted by {signal.Signals(signum).name}; partial outputs removed", file=sys.stderr)
+        return 128 + signum
     return 0
 
 
 def _run(args) -> int:
-    from mjdmc.run import RerunTarget, load_scenario, simulate, write_outputs
+    from mjdmc.output import (StagedFile, StagedFolder, check_distinct, check_output_file, check_output_folder,
+                              signal_pending, signals_deferred)
+    from mjdmc.run import RerunTarget, check_connect_url, load_scenario, simulate, write_output_files
 
     overrides = list(args.overrides)
     if args.duration is not None:
@@ -79,26 +145,39 @@ def _run(args) -> int:
         overrides.append(f"seed={args.seed}")
     scenario = load_scenario(args.scenario, overrides)
     out = args.out if args.out is not None else Path("out") / scenario.name
-    steps = int(round(scenario.duration / scenario.control.sample_time))
-    from tqdm import tqdm
-
-    rerun_tmp = None
+    # every output target is checked before anything is created, and created before the simulation
+    check_output_folder(out, protected=[args.scenario])
     if args.rerun is not None:
-        args.rerun.parent.mkdir(parents=True, exist_ok=True)
-        rerun_tmp = args.rerun.with_name(f".{args.rerun.name}.partial")
-    target = None
-    if rerun_tmp is not None or args.spawn or args.connect is not None:
-        target = RerunTarget(path=rerun_tmp, spawn=args.spawn, connect=args.connect)
+        check_output_file(args.rerun, ".rrd", "--rerun")
+        check_distinct(out, {"--rerun": args.rerun})
+    if args.connect is not None:
+        check_connect_url(args.connect)
+    staged = []
     try:
+        with signals_deferred():  # a stage exists only once it is listed for removal
+            folder = StagedFolder(out, protected=[args.scenario])
+            staged.append(folder)
+            recording = StagedFile(args.rerun, "--rerun") if args.rerun is not None else None
+            if recording is not None:
+                staged.append(recording)
+        target = None
+        if recording is not None or args.spawn or args.connect is not None:
+            target = RerunTarget(path=recording.tmp if recording else None, spawn=args.spawn, connect=args.connect)
+        steps = round(scenario.duration / scenario.control.sample_time)
+        from tqdm import tqdm
+
         with tqdm(total=steps, desc=scenario.name, unit="step", disable=args.quiet or None, leave=False) as bar:
             result = simulate(scenario, on_step=bar.update, rerun=target)
-        write_outputs(out, result, plots=args.plots)
+        write_output_files(folder.tmp, result, plots=args.plots)
+        with signals_deferred():
+            if not signal_pending():  # else the signal, delivered on leaving, removes the stages
+                for stage in reversed(staged):  # the recording, then the folder
+                    stage.commit()
     except BaseException:
-        if rerun_tmp is not None:
-            rerun_tmp.unlink(missing_ok=True)
+        with signals_deferred():
+            for stage in staged:
+                stage.discard()
         raise
-    if rerun_tmp is not None:
-        rerun_tmp.replace(args.rerun)  # the recording appears only when complete
     if not args.quiet:
         print(summary_table(result.metrics))
         print(f"wrote {out}/metrics.json, {out}/timeseries.npz, {out}/scenario.json"

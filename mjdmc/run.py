@@ -24,10 +24,12 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from urllib.parse import urlparse
 
 import numpy as np
 
 from mjdmc.control.team import DistributedTeam, build_team
+from mjdmc.errors import ConfigError, MjdmcError
 from mjdmc.output import atomic_output_dir, write_json
 from mjdmc.plant.scene import SceneConfig, build_scene
 from mjdmc.scenario import Scenario, load_scenario
@@ -35,7 +37,7 @@ from mjdmc.sim.loop import fly
 from mjdmc.sim.metrics import summarise
 from mjdmc.sim.stepping import Simulation
 
-__all__ = ["RerunTarget", "RunResult", "load_scenario", "simulate", "write_outputs"]
+__all__ = ["RerunTarget", "RunResult", "check_connect_url", "load_scenario", "simulate", "write_outputs"]
 
 
 @dataclass(frozen=True)
@@ -45,6 +47,26 @@ class RerunTarget:
     path: Path | None = None
     spawn: bool = False
     connect: str | None = None
+
+    def __post_init__(self) -> None:
+        if self.connect is not None:
+            check_connect_url(self.connect)
+
+
+def check_connect_url(url: str) -> str:
+    """`url` is a well-formed Rerun gRPC URL with a valid port (whether a viewer listens is checked
+    when the recording starts); else a one-line ConfigError."""
+    expected = "a Rerun URL like rerun+http://127.0.0.1:9876/proxy"
+    try:
+        parsed = urlparse(url)
+        port = parsed.port
+    except (TypeError, ValueError, AttributeError) as err:  # a bad IPv6 host, port out of range or not a number
+        raise ConfigError(f"--connect: expected {expected}, got {url!r} ({err})") from None
+    if parsed.scheme not in ("rerun", "rerun+http", "rerun+https") or not parsed.hostname:
+        raise ConfigError(f"--connect: expected {expected}, got {url!r}")
+    if port == 0:
+        raise ConfigError(f"--connect: expected a port in 1..65535, got {url!r}")
+    return url
 
 
 @dataclass
@@ -64,6 +86,9 @@ def simulate(scenario: Scenario, on_step: Callable[[], None] | None = None,
 
     `on_step()` after each control step (progress); with `rerun_path` (or a
     `rerun` target), the run is streamed to Rerun while it is simulated."""
+    if not isinstance(scenario, Scenario):
+        raise ConfigError(f"simulate: expected a Scenario, got {type(scenario).__name__} {scenario!r:.60}; "
+                          f"read a scenario file with mjdmc.run.load_scenario(path)")
     if rerun is None and rerun_path is not None:
         rerun = RerunTarget(path=rerun_path)
     scene = build_scene(SceneConfig(starts=scenario.flown_starts(), obstacles=scenario.obstacles,
@@ -115,13 +140,22 @@ def _jsonable(obj):
 
 def write_outputs(folder: Path, result: RunResult, plots: bool = False) -> None:
     """metrics.json, timeseries.npz, scenario.json (and with `plots` the figures of
-    `mjdmc.plots`) in `folder`, all or nothing."""
+    `mjdmc.plots`) in `folder`, all or nothing (`mjdmc.output.atomic_output_dir`: an
+    existing `folder` is replaced only if it is an earlier mjdmc output)."""
     with atomic_output_dir(folder) as tmp:
-        write_json(tmp / "metrics.json", result.metrics)
-        np.savez_compressed(tmp / "timeseries.npz", **result.trajectory)
-        (tmp / "scenario.json").write_text(json.dumps(_jsonable(result.scenario), indent=2) + "\n")
+        write_output_files(tmp, result, plots)
+
+
+def write_output_files(folder: Path, result: RunResult, plots: bool = False) -> None:
+    """The files of `write_outputs` in an existing (staged) `folder`; a failure to write is an MjdmcError."""
+    try:
+        write_json(folder / "metrics.json", result.metrics)
+        np.savez_compressed(folder / "timeseries.npz", **result.trajectory)
+        (folder / "scenario.json").write_text(json.dumps(_jsonable(result.scenario), indent=2) + "\n")
         if plots:
-            write_run_figures(tmp, result)
+            write_run_figures(folder, result)
+    except OSError as err:
+        raise MjdmcError(f"outputs: could not write {err.filename or folder} ({err.strerror or err})") from None
 
 
 def write_run_figures(folder: Path, result: RunResult) -> list[Path]:
