@@ -9,8 +9,15 @@ From a run's time series (`mjdmc.run`, one sample per control step):
   obstacles drawn as spheres;
 - `distances.png`: every pair's distance `Qij` with the 2 r_s line, and every
   agent-obstacle clearance `QiOj` with the r_s line when there are obstacles;
+  beyond ALL_PAIRS_MAX pairs (N > 6), the closest-pair envelope (the minimum
+  over all pairs at each instant) and the CLOSEST_SHOWN pairs that came
+  closest, and likewise per obstacle for the clearances, so that a figure
+  costs O(N) lines, not O(N^2);
 - `inputs.png`: the axis commands per axis with the Table 6.1 limits;
 - `angles.png`: roll, pitch, yaw per agent.
+
+Beyond LEGEND_AGENTS_MAX agents, a colour bar numbers the agents instead of
+one legend entry each.
 
 Markers and distances use the control-rate samples; the metrics' minima
 use the physics rate (`mjdmc.sim.distances`), so a violation shorter than
@@ -31,6 +38,10 @@ from mjdmc.sim.distances import pair_distances, surface_clearances
 FIGSIZE = (10.0, 7.0)  # [in]
 DPI = 100  # every figure is 1000 x 700 pixels
 FIGURES = ("trajectories_2d", "trajectories_3d", "distances", "inputs", "angles")
+ALL_PAIRS_MAX = 15  # pairs (or agent-obstacle combinations) drawn one by one: N <= 6 agents
+CLOSEST_SHOWN = 6  # beyond: the envelope and this many of the closest pairs
+LEGEND_AGENTS_MAX = 12  # agents named one by one in the legends
+CHUNK = 2_000_000  # distances computed at once (time samples x pairs), to bound memory
 INPUT_LABELS = {"x": r"$\bar\tau_\theta$ (x) [rad/s$^2$]", "y": r"$\bar\tau_\phi$ (y) [rad/s$^2$]",
                 "z": r"$\bar T$ (z) [N]", "psi": r"$\bar\tau_\psi$ (yaw) [rad/s$^2$]"}
 
@@ -57,12 +68,7 @@ def write_figures(folder: Path, trajectory: dict, safety_radius: float, limits: 
     centers = np.asarray(obstacle_centers, float).reshape(-1, 3)
     radii = np.asarray(obstacle_radii, float).reshape(-1)
     first, second = np.triu_indices(n, k=1)
-    pairs = list(zip(first.tolist(), second.tolist()))
-    dist = pair_distances(pos, first, second)
-    near_agent = np.zeros(pos.shape[:2], dtype=bool)
-    for p, (i, j) in enumerate(pairs):
-        near_agent[:, i] |= dist[:, p] < 2 * safety_radius
-        near_agent[:, j] |= dist[:, p] < 2 * safety_radius
+    envelope, pair_min, near_agent = _pair_closeness(pos, first, second, 2 * safety_radius)
     clearance = surface_clearances(pos, centers, radii)
     near_obstacle = (clearance < safety_radius).any(axis=2) if len(radii) else np.zeros_like(near_agent)
     written = []
@@ -98,14 +104,23 @@ def write_figures(folder: Path, trajectory: dict, safety_radius: float, limits: 
     # distances
     fig = Figure(figsize=FIGSIZE, layout="constrained")
     axes = fig.subplots(2 if len(radii) else 1, 1, squeeze=False)[:, 0]
-    for p, (i, j) in enumerate(pairs):
-        axes[0].plot(t, dist[:, p], label=f"Q{i + 1}{j + 1}")
+    shown = _closest(pair_min, ALL_PAIRS_MAX, CLOSEST_SHOWN)
+    if len(shown) < len(first):
+        axes[0].plot(t, envelope, color="black", linewidth=3, label=f"closest of all {len(first)} pairs")
+    for p in shown:
+        i, j = first[p], second[p]
+        axes[0].plot(t, pair_distances(pos, first[p:p + 1], second[p:p + 1])[:, 0], label=_pair_label(i, j, n))
     axes[0].axhline(2 * safety_radius, color="red", linestyle="--", label=f"2 r_s = {2 * safety_radius:g} m")
     axes[0].set(ylabel="relative distance [m]", title=f"{title}: relative distances")
     if len(radii):
-        for i in range(n):
+        flat = clearance.reshape(len(t), -1)  # column i * M + o: agent i, obstacle o
+        shown = _closest(flat.min(axis=0), ALL_PAIRS_MAX, CLOSEST_SHOWN)
+        if len(shown) < flat.shape[1]:
             for o in range(len(radii)):
-                axes[1].plot(t, clearance[:, i, o], label=f"Q{i + 1}O{o + 1}")
+                axes[1].plot(t, clearance[:, :, o].min(axis=1), linewidth=3, label=f"closest of all {n} to O{o + 1}")
+        for c in shown:
+            i, o = divmod(int(c), len(radii))
+            axes[1].plot(t, clearance[:, i, o], label=f"Q{i + 1}O{o + 1}")
         axes[1].axhline(safety_radius, color="green", linestyle="--", label=f"r_s = {safety_radius:g} m")
         axes[1].set(ylabel="clearance to obstacle surface [m]")
     for ax in axes:
@@ -121,12 +136,13 @@ def write_figures(folder: Path, trajectory: dict, safety_radius: float, limits: 
     axes = fig.subplots(2, 2).ravel()
     for k, (ax, axis) in enumerate(zip(axes, AXES)):
         for i in range(n):
-            ax.plot(t, inputs[:, i, k], color=colors[i], label=f"Q{i + 1}", linewidth=1)
+            ax.plot(t, inputs[:, i, k], color=colors[i], label=_agent_label(i, n), linewidth=1)
         for sign in (1, -1):
             ax.axhline(sign * limits[k], color="red", linestyle="--", label="limit" if sign > 0 else None)
         ax.set(ylabel=INPUT_LABELS[axis], xlabel="time [s]")
         ax.grid(alpha=0.3)
     axes[0].legend(fontsize=7, ncol=2, loc="upper right")
+    _agent_colorbar(fig, axes, n)
     fig.suptitle(f"{title}: control actions")
     _save(fig, out("inputs"))
 
@@ -136,14 +152,64 @@ def write_figures(folder: Path, trajectory: dict, safety_radius: float, limits: 
     axes = fig.subplots(3, 1, sharex=True)
     for k, (ax, name) in enumerate(zip(axes, ("roll φ", "pitch θ", "yaw ψ"))):
         for i in range(n):
-            ax.plot(t, euler[:, i, k], color=colors[i], label=f"Q{i + 1}", linewidth=1)
+            ax.plot(t, euler[:, i, k], color=colors[i], label=_agent_label(i, n), linewidth=1)
         ax.set(ylabel=f"{name} [rad]")
         ax.grid(alpha=0.3)
-    axes[0].legend(fontsize=7, ncol=min(n, 8), loc="upper right")
+    if n <= LEGEND_AGENTS_MAX:
+        axes[0].legend(fontsize=7, ncol=min(n, 8), loc="upper right")
+    _agent_colorbar(fig, axes, n)
     axes[-1].set_xlabel("time [s]")
     fig.suptitle(f"{title}: attitude")
     _save(fig, out("angles"))
     return written
+
+
+def _pair_closeness(pos: np.ndarray, first: np.ndarray, second: np.ndarray, threshold: float
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Over the pairs (first[p], second[p]) of positions (T, N, 3), in chunks of time: the closest
+    pair's distance at each instant (T,), each pair's closest approach (P,), and whether each agent is
+    closer than `threshold` to another (T, N)."""
+    steps, n = pos.shape[:2]
+    envelope = np.full(steps, np.inf)
+    pair_min = np.full(len(first), np.inf)
+    near = np.zeros((steps, n), dtype=bool)
+    if len(first) == 0:
+        return envelope, pair_min, near
+    rows = max(1, CHUNK // len(first))
+    for start in range(0, steps, rows):
+        d = pair_distances(pos[start:start + rows], first, second)
+        envelope[start:start + len(d)] = d.min(axis=1)
+        np.minimum(pair_min, d.min(axis=0), out=pair_min)
+        when, pair = np.nonzero(d < threshold)
+        near[start + when, first[pair]] = True
+        near[start + when, second[pair]] = True
+    return envelope, pair_min, near
+
+
+def _closest(minima: np.ndarray, all_max: int, k: int) -> np.ndarray:
+    """Indices to draw: all of them up to `all_max`, else the `k` smallest `minima` (closest first)."""
+    if len(minima) <= all_max:
+        return np.arange(len(minima))
+    return np.argsort(minima, kind="stable")[:k]
+
+
+def _pair_label(i: int, j: int, n: int) -> str:
+    return f"Q{i + 1}{j + 1}" if n < 10 else f"Q{i + 1},{j + 1}"
+
+
+def _agent_label(i: int, n: int) -> str | None:
+    return f"Q{i + 1}" if n <= LEGEND_AGENTS_MAX else None
+
+
+def _agent_colorbar(fig: Figure, axes, n: int) -> None:
+    """Beyond LEGEND_AGENTS_MAX agents, a colour bar of the agent numbers replaces the legend entries."""
+    if n <= LEGEND_AGENTS_MAX:
+        return
+    from matplotlib import colormaps
+    from matplotlib.cm import ScalarMappable
+    from matplotlib.colors import Normalize
+
+    fig.colorbar(ScalarMappable(Normalize(1, n), colormaps["turbo"]), ax=axes, label="agent Q1..Q" + str(n))
 
 
 def _circle(center, radius):
@@ -165,7 +231,9 @@ def _trajectory_lines(ax, pos, colors, near_agent, near_obstacle, obstacles: boo
         for mask, mc in ((near_agent[:, i], "red"), (near_obstacle[:, i], "green")):
             if mask.any():
                 ax.scatter(*pos[mask, i, :dims].T, color=mc, s=6, zorder=4)
-    handles = [Line2D([], [], color=c, label=f"Q{i + 1}") for i, c in enumerate(colors)]
+    handles = [Line2D([], [], color=c, label=f"Q{i + 1}") for i, c in enumerate(colors)
+               if len(colors) <= LEGEND_AGENTS_MAX]
+    _agent_colorbar(ax.figure, ax, len(colors))
     handles += [Line2D([], [], color="black", marker="*", linestyle="", markersize=10, label="final position"),
                 Line2D([], [], color="red", marker=".", linestyle="", label="< 2 r_s to an agent")]
     if obstacles:
