@@ -43,11 +43,14 @@ def resolve_scenario(text: str | Path) -> Path:
     """A scenario argument as a file: an existing path, else a shipped scenario named like
     `thesis/case2` (with or without `.toml`)."""
     path = Path(text)
-    if path.exists():
+    try:
+        if path.exists():
+            return path
+        name = str(text)
+        shipped = scenarios_dir() / (name if name.endswith(".toml") else f"{name}.toml")
+        if ".." not in path.parts and not path.is_absolute() and shipped.is_file():
+            return shipped
+    except (OSError, ValueError):  # e.g. a NUL byte in the path: not a file of ours either
         return path
-    name = str(text)
-    shipped = scenarios_dir() / (name if name.endswith(".toml") else f"{name}.toml")
-    if ".." not in Path(name).parts and not Path(name).is_absolute() and shipped.is_file():
-        return shipped
     raise ConfigError(f"scenario: file not found: {text} (nor a shipped scenario of that name, "
                       f"such as thesis/case2: `mjdmc list`)")

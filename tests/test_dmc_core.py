@@ -141,7 +141,7 @@ def test_bad_dmc_configuration_is_rejected():
         DmcConfig(setpoint_filter=1.0)
     with pytest.raises(ConfigError, match="control.barrier_weight"):
         DmcConfig(barrier_weight=-1.0)
-    with pytest.raises(ConfigError, match="control.consensus"):
+    with pytest.raises(ConfigError, match="^control.consensus: expected one of"):
         DmcConfig(consensus="mean")
     with pytest.raises(ConfigError, match="control.move_suppression: expected a number or a table"):
         DmcConfig(move_suppression={"x": 1.1})
