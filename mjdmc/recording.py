@@ -2,13 +2,13 @@
 
 Entity paths (timeline `sim_time`, one row per control step):
 
-- static: `world/ground`; `world/obstacles` (spheres); `world/formation`
-  (the slots: offsets o_i - o_bar around the start centroid, at each agent's
-  z_d; the formation is leaderless, so this is where it would form if the
-  team's centre stayed at the start centroid, as it does for a balanced
-  graph); per quad `world/quad_i/body` (arms), `world/quad_i/rotors` (rotor
+- static: `world/ground` (MuJoCo only: the thesis' models have none);
+  `world/obstacles` (spheres); `world/formation` (the slots: offsets
+  o_i - o_bar around the start centroid, at each agent's z_d; the formation
+  is leaderless, so this is where it would form if the team's centre stayed
+  at the start centroid, as it does for a balanced graph); per quad `world/quad_i/body` (arms), `world/quad_i/rotors` (rotor
   discs), `world/quad_i/safety` (the r_s sphere), all in the body frame;
-- per step: `world/quad_i` (pose from MuJoCo), `world/trails/quad_i`
+- per step: `world/quad_i` (pose from the plant), `world/trails/quad_i`
   (position; a visible time range on `world/trails` draws the trail),
   `world/predictions/quad_i` (the DMC's predicted x, y, z over the horizon);
 - time series: `plots/distance/Qij` (every pair) with `plots/distance/safety`
@@ -113,7 +113,8 @@ class RerunRecorder:
     it spawns (`spawn`), and/or a running viewer at `connect` (a gRPC URL)."""
 
     def __init__(self, scene, team, safety_radius: float, limits: np.ndarray, path: Path | None = None,
-                 spawn: bool = False, connect: str | None = None, flush_every: int = DEFAULT_FLUSH_EVERY):
+                 spawn: bool = False, connect: str | None = None, flush_every: int = DEFAULT_FLUSH_EVERY,
+                 ground: bool = True):
         if path is None and not spawn and connect is None:
             raise ConfigError("rerun: expected a file path, spawn or a connect URL")
         if flush_every < 1:
@@ -140,12 +141,14 @@ class RerunRecorder:
         self._active = np.zeros((self.n, 3), dtype=bool)
         self._buffer: dict[str, list] = {k: [] for k in ("time", "position", "quat", "inputs", "euler", "solve",
                                                        "distance", "clearance", "predicted")}
-        self._log_static(scene, team, safety_radius)
+        self._log_static(scene, team, safety_radius, ground)
 
-    def _log_static(self, scene, team, safety_radius: float) -> None:
+    def _log_static(self, scene, team, safety_radius: float, ground: bool) -> None:
         log = self.rec.log
-        log("world/ground", rr.Boxes3D(centers=[[0, 0, -scene.quad.rest_height - 0.01]], half_sizes=[[60, 60, 0.01]],
-                                       colors=[[90, 100, 110]], fill_mode="solid"), static=True)
+        if ground:
+            log("world/ground", rr.Boxes3D(centers=[[0, 0, -scene.quad.rest_height - 0.01]],
+                                           half_sizes=[[60, 60, 0.01]], colors=[[90, 100, 110]],
+                                           fill_mode="solid"), static=True)
         if len(scene.obstacle_radii):
             r = scene.obstacle_radii[:, None].repeat(3, axis=1)
             log("world/obstacles", rr.Ellipsoids3D(centers=scene.obstacle_centers, half_sizes=r,

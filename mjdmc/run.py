@@ -1,4 +1,4 @@
-"""Run a scenario in MuJoCo and write its outputs (the Python API behind `mjdmc run`).
+"""Run a scenario on its plant and write its outputs (the Python API behind `mjdmc run`).
 
     from mjdmc.run import load_scenario, simulate
     result = simulate(load_scenario("scenarios/thesis/case2.toml"))
@@ -8,10 +8,12 @@ Outputs of `write_outputs(folder, result)` (written atomically):
 - `metrics.json`: the run's metrics (`mjdmc.sim.metrics.summarise`);
 - `timeseries.npz`: one row per control step (T steps, N agents):
   `time` (T,) [s]; `position`, `velocity` (T, N, 3) [m, m/s] and `euler`
-  (T, N, 3) [rad] from MuJoCo; `inputs` (T, N, 4) axis commands sent to the
+  (T, N, 3) [rad] from the plant (MuJoCo, or the thesis' model the
+  scenario's `plant` names); `inputs` (T, N, 4) axis commands sent to the
   mixer (u_x, u_y [rad/s^2], u_z [N], u_psi [rad/s^2]); `rotor_forces`
-  (T, N, 4) [N]; `solve_time` (T, N, 4) computation time per agent and axis
-  [s]; `constraint_active` (T, N, 3) whether x, y, z carried an output
+  (T, N, 4) [N] (on the thesis' models the mixer's unclipped requests);
+  `solve_time` (T, N, 4) computation time per agent and axis [s];
+  `constraint_active` (T, N, 3) whether x, y, z carried an output
   constraint;
 - `scenario.json`: the resolved scenario (after overrides).
 """
@@ -33,7 +35,7 @@ from mjdmc.plant.scene import SceneConfig, build_scene
 from mjdmc.scenario import Scenario, load_scenario
 from mjdmc.sim.loop import fly
 from mjdmc.sim.metrics import summarise
-from mjdmc.sim.stepping import Simulation
+from mjdmc.sim.plant import Plant, make_plant
 
 __all__ = ["RerunTarget", "RunResult", "load_scenario", "simulate", "write_outputs"]
 
@@ -55,12 +57,12 @@ class RunResult:
     metrics: dict
     trajectory: dict
     team: DistributedTeam
-    simulation: Simulation
+    simulation: Plant
 
 
 def simulate(scenario: Scenario, on_step: Callable[[], None] | None = None,
              rerun_path: Path | None = None, rerun: RerunTarget | None = None) -> RunResult:
-    """Fly `scenario` in MuJoCo; deterministic for a given scenario.
+    """Fly `scenario` on its plant (`scenario.plant`); deterministic for a given scenario.
 
     `on_step()` after each control step (progress); with `rerun_path` (or a
     `rerun` target), the run is streamed to Rerun while it is simulated."""
@@ -70,14 +72,15 @@ def simulate(scenario: Scenario, on_step: Callable[[], None] | None = None,
                                     timestep=scenario.timestep, safety_radius=scenario.avoidance.safety_radius))
     team = build_team(scene.starts, np.array(scenario.adjacency), scenario.formation, scenario.control,
                       scene.quad, scenario.avoidance, scene.obstacle_centers, scene.obstacle_radii)
-    sim = Simulation(scene, control_period=scenario.control.sample_time,
+    sim = make_plant(scenario.plant, scene, control_period=scenario.control.sample_time,
                      safety_distance=2 * scenario.avoidance.safety_radius)
     recorder = None
     if rerun is not None:
         from mjdmc.recording import RerunRecorder
 
         recorder = RerunRecorder(scene, team, scenario.avoidance.safety_radius, scenario.control.limits.per_axis,
-                                 path=rerun.path, spawn=rerun.spawn, connect=rerun.connect)
+                                 path=rerun.path, spawn=rerun.spawn, connect=rerun.connect,
+                                 ground=sim.has_ground)
     active = []
 
     def each_step(t, states, inputs):

@@ -8,6 +8,7 @@ in one line (`ConfigError`).  Schema (defaults are Table 6.1's):
     seed = 0                       # seeds the start jitter (the only randomness)
     start_jitter = 0.0             # [m] std. dev. of a random x-y offset of every start (0: none)
     description = "..."            # optional
+    plant = "mujoco"               # | "linear" | "nonlinear": the thesis' models (mjdmc.sim.plant)
     [physics]     timestep = 0.002
     [control]     sample_time = 0.05, prediction_horizon = 180, control_horizon = 2,
                   move_suppression = 1.001 | {x, y, z, psi}, setpoint_filter = 0.6,
@@ -49,6 +50,7 @@ from mjdmc.control.linear_model import AXES
 from mjdmc.control.team import FormationConfig
 from mjdmc.errors import ConfigError
 from mjdmc.plant.scene import Obstacle
+from mjdmc.sim.plant import PLANTS
 
 NUMBER = "a number"
 INTEGER = "an integer"
@@ -56,6 +58,7 @@ STRING = "a string"
 
 SCHEMA: dict[str, Any] = {
     "name": STRING, "duration": NUMBER, "seed": INTEGER, "start_jitter": NUMBER, "description": STRING,
+    "plant": STRING,
     "physics": {"timestep": NUMBER},
     "control": {"sample_time": NUMBER, "prediction_horizon": INTEGER, "control_horizon": INTEGER,
                 "move_suppression": "lambda", "setpoint_filter": NUMBER, "barrier_weight": NUMBER,
@@ -85,6 +88,8 @@ class Scenario:
         start_jitter: standard deviation [m] of a random x-y offset added to
             every start (numpy's default_rng(seed)); 0 flies the starts as
             written.  Used to measure how sensitive an outcome is.
+        plant: what flies: "mujoco" (rigid bodies), "linear" (3.27)-(3.30)
+            or "nonlinear" (3.26) (`mjdmc.sim.plant`).
     """
 
     name: str
@@ -99,6 +104,7 @@ class Scenario:
     seed: int = 0
     start_jitter: float = 0.0
     description: str = ""
+    plant: str = "mujoco"
 
     def flown_starts(self) -> tuple:
         """The starts with the seeded x-y jitter applied (the starts themselves when it is 0)."""
@@ -270,9 +276,13 @@ def scenario_from_tree(tree: dict) -> Scenario:
     jitter = float(tree.get("start_jitter", 0.0))
     if jitter < 0:
         raise ConfigError(f"start_jitter: expected a number >= 0 [m], got {jitter}")
+    plant = tree.get("plant", "mujoco")
+    if plant not in PLANTS:
+        raise ConfigError(f"plant: expected one of {PLANTS}, got {plant!r}")
     obstacles = tuple(Obstacle(tuple(float(v) for v in o["center"]), float(o["radius"]))
                       for o in tree.get("obstacles", []))
     return Scenario(name=tree["name"], starts=starts, adjacency=tuple(map(tuple, adjacency)),
                     formation=formation, control=control, avoidance=avoidance, obstacles=obstacles,
                     duration=float(tree["duration"]), timestep=float(tree.get("physics", {}).get("timestep", 0.002)),
-                    seed=int(tree.get("seed", 0)), start_jitter=jitter, description=tree.get("description", ""))
+                    seed=int(tree.get("seed", 0)), start_jitter=jitter, description=tree.get("description", ""),
+                    plant=plant)

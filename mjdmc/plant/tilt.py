@@ -42,3 +42,19 @@ def heading_accelerations(theta_w_ddot: np.ndarray, phi_w_ddot: np.ndarray,
     theta_ddot = c * theta_w_ddot - s * phi_w_ddot
     phi_ddot = s * theta_w_ddot + c * phi_w_ddot
     return phi_ddot, theta_ddot
+
+
+def body_tilt(theta_w: np.ndarray, phi_w: np.ndarray, theta_w_dot: np.ndarray, phi_w_dot: np.ndarray,
+              psi: np.ndarray, psi_dot: np.ndarray) -> tuple[np.ndarray, ...]:
+    """The inverse of `world_tilt`: world-aligned tilt [rad] and its rates [rad/s], with the yaw
+    psi [rad] and its rate [rad/s], -> Euler phi, theta, phi_dot, theta_dot, each (N,).
+
+    theta = cos(psi) theta_w - sin(psi) phi_w, phi = sin(psi) theta_w + cos(psi) phi_w, and their
+    exact time derivatives (psi_dot terms included), so that `world_tilt` of the result gives the
+    world-aligned tilt and its rates back to rounding."""
+    c, s = np.cos(psi), np.sin(psi)
+    theta = c * theta_w - s * phi_w
+    phi = s * theta_w + c * phi_w
+    theta_dot = c * theta_w_dot - s * phi_w_dot - psi_dot * phi
+    phi_dot = s * theta_w_dot + c * phi_w_dot + psi_dot * theta
+    return phi, theta, phi_dot, theta_dot

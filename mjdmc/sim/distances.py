@@ -1,10 +1,13 @@
-"""Physics-rate distance monitoring on MuJoCo's body positions.
+"""Physics-rate distance monitoring on the plant's positions of the quad centres.
 
 After every physics step: the distance between every pair of quad centres,
 and every quad centre's clearance to every sphere obstacle's surface
 (|p - c| - r, the thesis' "relative distance between a quadcopter and an
-obstacle").  Keeps the minima, where and when they happened, and the time
-spent with some pair closer than the safety distance 2 r_s.
+obstacle").  Keeps the minima, where and when they happened, the time spent
+with some pair closer than the safety distance 2 r_s and with some agent
+closer than r_s to an obstacle's surface, and the lowest centre of mass.
+MuJoCo's `Simulation` and the thesis' model plants feed it the same way
+(`update_batch` with the positions after each physics step).
 """
 
 from __future__ import annotations
@@ -25,9 +28,12 @@ def surface_clearances(positions: np.ndarray, centers: np.ndarray, radii: np.nda
 
 
 class DistanceMonitor:
-    """Call `update(time)` after each `mj_step`, or `update_batch` with the samples of several."""
+    """Call `update(time)` after each `mj_step`, or `update_batch` with the samples of several.
 
-    def __init__(self, scene: Scene, safety_distance: float = 1.5):
+    `safety_distance` is 2 r_s [m] between quad centres; `obstacle_safety` the least clearance
+    to an obstacle's surface [m] (default r_s = safety_distance / 2)."""
+
+    def __init__(self, scene: Scene, safety_distance: float = 1.5, obstacle_safety: float | None = None):
         self._qpos = scene.data.qpos
         self._pos = scene.qpos_adr[:, None] + np.arange(3)
         self._dt = float(scene.model.opt.timestep)
@@ -41,6 +47,9 @@ class DistanceMonitor:
         self.min_pair: tuple[int, int] | None = None
         self.min_pair_time: float | None = None
         self.safety_violation_time = 0.0
+        self.obstacle_safety = safety_distance / 2 if obstacle_safety is None else obstacle_safety
+        self.obstacle_violation_time = 0.0  # [s] with some clearance below obstacle_safety
+        self.min_altitude = np.inf  # lowest centre-of-mass z [m]
         self.min_obstacle_clearance = np.inf if len(self._radii) else None
         self.min_obstacle_pair: tuple[int, int] | None = None
         self.min_obstacle_time: float | None = None
@@ -56,6 +65,7 @@ class DistanceMonitor:
     def update_batch(self, times: np.ndarray, positions: np.ndarray) -> None:
         """Take S samples at once: times (S,) [s], quad centres (S, N, 3) [m], in time order
         (the same result as S calls of `update`)."""
+        self.min_altitude = min(self.min_altitude, float(positions[..., 2].min()))
         if len(self._i):
             d = pair_distances(positions, self._i, self._j)  # (S, P)
             np.minimum(self.pair_minimum, d.min(axis=0), out=self.pair_minimum)
@@ -71,6 +81,7 @@ class DistanceMonitor:
             clearance = surface_clearances(positions, self._centers, self._radii)  # (S, N, M)
             flat = clearance.reshape(len(times), -1)
             closest = flat.min(axis=1)
+            self.obstacle_violation_time += self._dt * int(np.count_nonzero(closest < self.obstacle_safety))
             s = int(np.argmin(closest))
             if closest[s] < self.min_obstacle_clearance:
                 a, o = np.unravel_index(int(np.argmin(flat[s])), clearance.shape[1:])

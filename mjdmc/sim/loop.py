@@ -10,7 +10,7 @@ import numpy as np
 from mjdmc.control.base import TeamController
 from mjdmc.errors import ConfigError
 from mjdmc.plant.state import AgentStates
-from mjdmc.sim.stepping import Simulation
+from mjdmc.sim.plant import Plant
 
 
 @dataclass
@@ -19,7 +19,7 @@ class Trajectory:
 
     time (T,) [s]; position, velocity (T, N, 3) [m, m/s]; euler (T, N, 3)
     [rad]; inputs (T, N, 4) axis inputs sent to the mixer; rotor_forces
-    (T, N, 4) [N]."""
+    (T, N, 4) [N] (on the thesis' models: the mixer's unclipped requests)."""
 
     time: list = field(default_factory=list)
     position: list = field(default_factory=list)
@@ -32,9 +32,9 @@ class Trajectory:
         return {k: np.asarray(v) for k, v in self.__dict__.items()}
 
 
-def fly(sim: Simulation, controller: TeamController, duration: float,
+def fly(sim: Plant, controller: TeamController, duration: float,
         on_step: Callable[[float, AgentStates, np.ndarray], None] | None = None) -> Trajectory:
-    """Run the closed loop for `duration` seconds of simulated time.
+    """Run the closed loop on the plant `sim` for `duration` seconds of simulated time.
 
     `on_step(time, states, inputs)` is called with each control step's sample (read only)."""
     if not duration > 0:

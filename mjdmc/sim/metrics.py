@@ -66,13 +66,15 @@ def flipped_agents(euler: np.ndarray) -> list[int]:
 
 def summarise(name: str, traj: dict, sim, team, wall_time: float,
               tolerance: float = DEFAULT_CONSENSUS_TOLERANCE) -> dict:
-    """The metrics of one run (positions from MuJoCo's state, distances at physics rate)."""
+    """The metrics of one run on the plant `sim` (`mjdmc.sim.plant.Plant`; positions from its
+    state, distances and the lowest altitude at physics rate)."""
     duration = float(len(traj["time"]) * sim.control_period)
     error = formation_error(traj["position"], team.offsets, team.altitudes)
     dist = sim.distances
     euler, inputs = traj["euler"], traj["inputs"]
     return {
         "scenario": name,
+        "plant": sim.kind,
         "n_agents": int(traj["position"].shape[1]),
         "duration_s": duration,
         "consensus_tolerance_m": tolerance,
@@ -83,6 +85,8 @@ def summarise(name: str, traj: dict, sim, team, wall_time: float,
         "pair_min_distance_m": dist.pair_minima(),
         "safety_violation_s": dist.safety_violation_time,
         "min_obstacle_clearance_m": dist.min_obstacle_clearance,
+        "obstacle_violation_s": dist.obstacle_violation_time,
+        "min_altitude_m": float(dist.min_altitude) if np.isfinite(dist.min_altitude) else None,
         "quad_contacts": sim.contacts.counts.quad_steps,
         "obstacle_contacts": sim.contacts.counts.obstacle_steps,
         "max_abs_roll_rad": float(np.max(np.abs(euler[:, :, 0]))),

@@ -38,7 +38,10 @@ def substeps_per_period(control_period: float, timestep: float) -> int:
 
 class Simulation:
     """A scene, its state reader, actuation, and the contact and distance monitors
-    (updated after every physics step)."""
+    (updated after every physics step): the `mjdmc.sim.plant.Plant` of `plant = "mujoco"`."""
+
+    kind = "mujoco"
+    has_ground = True
 
     def __init__(self, scene: Scene, control_period: float = 0.05, coriolis: bool = True,
                  safety_distance: float = 1.5):
