@@ -1,4 +1,4 @@
-"""Run a scenario in MuJoCo and write its outputs (the Python API behind `mjdmc run`).
+"""Run a scenario on its plant and write its outputs (the Python API behind `mjdmc run`).
 
     from mjdmc.run import load_scenario, simulate
     result = simulate(load_scenario("scenarios/thesis/case2.toml"))
@@ -8,13 +8,14 @@ Outputs of `write_outputs(folder, result)` (written atomically):
 - `metrics.json`: the run's metrics (`mjdmc.sim.metrics.summarise`);
 - `timeseries.npz`: one row per control step (T steps, N agents):
   `time` (T,) [s]; `position`, `velocity` (T, N, 3) [m, m/s] and `euler`
-  (T, N, 3) [rad] from MuJoCo; `inputs` (T, N, 4) axis commands sent to the
+  (T, N, 3) [rad] from the plant (MuJoCo, or the thesis' model the
+  scenario's `plant` names); `inputs` (T, N, 4) axis commands sent to the
   mixer (u_x, u_y [rad/s^2], u_z [N], u_psi [rad/s^2]); `rotor_forces`
-  (T, N, 4) [N]; from the controller's telemetry (`mjdmc.control.protocol`;
-  NaN / False where a controller reports nothing): `solve_time` (T, N, 4)
-  computation time per agent and axis [s], `constraint_active` (T, N, 3)
-  whether x, y, z carried an output constraint, `desired` (T, N, 4) the
-  desired (x, y, z, psi);
+  (T, N, 4) [N] (on the thesis' models the mixer's unclipped requests); from the
+  controller's telemetry (`mjdmc.control.protocol`; NaN / False where a
+  controller reports nothing): `solve_time` (T, N, 4) computation time per
+  agent and axis [s], `constraint_active` (T, N, 3) whether x, y, z carried
+  an output constraint, `desired` (T, N, 4) the desired (x, y, z, psi);
 - `scenario.json`: the resolved scenario (after overrides).
 """
 
@@ -37,7 +38,7 @@ from mjdmc.plant.scene import SceneConfig, build_scene
 from mjdmc.scenario import Scenario, load_scenario
 from mjdmc.sim.loop import fly
 from mjdmc.sim.metrics import summarise
-from mjdmc.sim.stepping import Simulation
+from mjdmc.sim.plant import Plant, make_plant
 
 __all__ = ["RerunTarget", "RunResult", "check_connect_url", "load_scenario", "simulate", "write_outputs"]
 
@@ -79,7 +80,7 @@ class RunResult:
     metrics: dict
     trajectory: dict
     team: TeamController
-    simulation: Simulation
+    simulation: Plant
 
 
 class TelemetryLog:
@@ -126,7 +127,7 @@ def formation_slots(scenario: Scenario, starts: np.ndarray) -> np.ndarray:
 def simulate(scenario: Scenario, on_step: Callable[[], None] | None = None,
              rerun_path: Path | None = None, rerun: RerunTarget | None = None,
              controller: TeamController | None = None) -> RunResult:
-    """Fly `scenario` in MuJoCo; deterministic for a given scenario.
+    """Fly `scenario` on its plant (`scenario.plant`); deterministic for a given scenario.
 
     `on_step()` after each control step (progress); with `rerun_path` (or a
     `rerun` target), the run is streamed to Rerun while it is simulated.
@@ -140,7 +141,7 @@ def simulate(scenario: Scenario, on_step: Callable[[], None] | None = None,
     scene = build_scene(SceneConfig(starts=scenario.flown_starts(), obstacles=scenario.obstacles,
                                     timestep=scenario.timestep, safety_radius=scenario.avoidance.safety_radius))
     team = controller if controller is not None else controller_factory(scenario.controller)(scenario, scene)
-    sim = Simulation(scene, control_period=scenario.control.sample_time,
+    sim = make_plant(scenario.plant, scene, control_period=scenario.control.sample_time,
                      safety_distance=2 * scenario.avoidance.safety_radius)
     recorder = None
     if rerun is not None:
@@ -148,7 +149,7 @@ def simulate(scenario: Scenario, on_step: Callable[[], None] | None = None,
 
         recorder = RerunRecorder(scene, formation_slots(scenario, scene.starts), scenario.avoidance.safety_radius,
                                  scenario.control.limits.per_axis, path=rerun.path, spawn=rerun.spawn,
-                                 connect=rerun.connect)
+                                 connect=rerun.connect, ground=sim.has_ground)
     telemetry = TelemetryLog(scene.n_agents)
 
     def each_step(t, states, inputs):
