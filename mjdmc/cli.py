@@ -36,6 +36,8 @@ def _parser() -> argparse.ArgumentParser:
     rep.add_argument("--perturbed", type=int, default=2,
                      help="extra runs per scenario with jittered starts, to measure robustness (default 2)")
     rep.add_argument("--jitter", type=float, default=0.001, help="their start offsets' standard deviation [m]")
+    rep.add_argument("--plants", nargs="+", default=["mujoco", "linear", "nonlinear"], metavar="PLANT",
+                     help="fly on these plants: mujoco, linear, nonlinear (default all three)")
     rep.add_argument("--doc", type=Path, metavar="PATH.md",
                      help="also write the report there, with figures copied beside it")
     bench = sub.add_parser("bench", help="measure solver, controller and closed-loop speed (BENCHMARKS.md)")
@@ -118,11 +120,11 @@ def _rerun_viewer() -> str:
 
 
 def _reproduce(args) -> int:
-    from mjdmc.reproduce import reproduce
+    from mjdmc.reproduce import failed_runs, reproduce
 
     results = reproduce(args.out, jobs=args.jobs, only=args.only, duration=args.duration, doc=args.doc,
-                        perturbed=args.perturbed, jitter=args.jitter)
-    failed = [n for n, m in results.items() if "error" in m]
+                        perturbed=args.perturbed, jitter=args.jitter, plants=tuple(args.plants))
+    failed = failed_runs(results)
     print(f"wrote {args.out}/REPORT.md ({len(results)} scenarios" + (f", {len(failed)} failed" if failed else "")
           + ")" + (f" and {args.doc}" if args.doc else ""))
     if failed:
