@@ -23,7 +23,7 @@ from mjdmc.errors import ConfigError, MjdmcError, SimulationError  # noqa: E402
 
 _LAZY = {
     "load_scenario": "mjdmc.scenario", "Scenario": "mjdmc.scenario",
-    "simulate": "mjdmc.run", "RunResult": "mjdmc.run", "write_outputs": "mjdmc.run",
+    "simulate": "mjdmc.run", "RunResult": "mjdmc.run", "write_outputs": "mjdmc.apps.run_files",
     "register_avoidance_rule": "mjdmc.control.avoidance", "AvoidanceConfig": "mjdmc.control.avoidance",
     "Knowledge": "mjdmc.control.avoidance", "OutputRows": "mjdmc.control.avoidance",
     "RuleContext": "mjdmc.control.avoidance",

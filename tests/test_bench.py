@@ -2,9 +2,9 @@
 
 import json
 
-from mjdmc.bench import MARK_BEGIN, MARK_END
-from mjdmc.bench_scene import SCENES, ring_adjacency, ring_scenario
-from mjdmc.cli import main
+from mjdmc.apps.bench import MARK_BEGIN, MARK_END
+from mjdmc.apps.bench_scene import SCENES, ring_adjacency, ring_scenario
+from mjdmc.apps.cli import main
 
 
 def test_bench_writes_json_and_replaces_the_markdown_section(tmp_path, capsys):

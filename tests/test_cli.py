@@ -2,7 +2,7 @@ import os
 import subprocess
 import sys
 
-from mjdmc.cli import main
+from mjdmc.apps.cli import main
 
 
 def test_bad_duration_exits_2_with_one_line_and_no_output(tmp_path, capsys):
@@ -16,6 +16,6 @@ def test_bad_duration_exits_2_with_one_line_and_no_output(tmp_path, capsys):
 
 def test_headless_import_is_quiet():
     env = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "DISPLAY")}
-    proc = subprocess.run([sys.executable, "-c", "import mjdmc.plant.scene, mjdmc.cli, mjdmc.run"],
+    proc = subprocess.run([sys.executable, "-c", "import mjdmc.plant.scene, mjdmc.apps.cli, mjdmc.run"],
                           env=env, capture_output=True, text=True, check=True)
     assert proc.stderr == "" and proc.stdout == ""

@@ -13,10 +13,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import mjdmc.apps.run_files
 import mjdmc.run
-from mjdmc.cli import main
+from mjdmc.apps.cli import main
 from mjdmc.errors import ConfigError, MjdmcError
-from mjdmc.output import MARKER
+from mjdmc.apps.output import MARKER
 from mjdmc.run import load_scenario, simulate
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -195,7 +196,7 @@ def test_a_failure_removes_the_stages_and_the_folders_made_for_them(user, capsys
 # 6: SIGTERM and SIGINT, on a real process
 def _start(folder: Path, *extra: str) -> subprocess.Popen:
     env = dict(os.environ, MUJOCO_GL="disable")
-    return subprocess.Popen([sys.executable, "-m", "mjdmc.cli", "run", str(folder / CASE2), "--duration", "600",
+    return subprocess.Popen([sys.executable, "-m", "mjdmc.apps.cli", "run", str(folder / CASE2), "--duration", "600",
                              "--out", "o", "--rerun", "o.rrd", *extra], cwd=folder, env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
@@ -343,7 +344,7 @@ def test_api_write_outputs_refuses_a_folder_that_is_not_ours(user):
     result = simulate(load_scenario(CASE2, ["duration=0.1"]))
     before = snapshot(user)
     with pytest.raises(ConfigError, match="output folder .*scratch: exists and is not an mjdmc output folder"):
-        mjdmc.run.write_outputs(user / "scratch", result)
+        mjdmc.apps.run_files.write_outputs(user / "scratch", result)
     assert snapshot(user) == before
 
 
@@ -358,7 +359,7 @@ def test_api_flies_only_whole_numbers_of_control_periods():
 
 def test_the_committed_reproduction_figures_are_an_mjdmc_output_folder():
     """`make reproduce --doc docs/reproduction.md` replaces docs/reproduction/ (marked as ours)."""
-    from mjdmc.output import check_output_folder
+    from mjdmc.apps.output import check_output_folder
 
     assert (ROOT / "docs" / "reproduction" / MARKER).is_file()
     check_output_folder(ROOT / "docs" / "reproduction")

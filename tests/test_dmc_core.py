@@ -12,7 +12,7 @@ from mjdmc.control.multiagent.formation import altitudes, relative_offsets, ring
 from mjdmc.control.optimization.kernel import KernelSettings, ProblemSlot, solve_moves
 from mjdmc.control.optimization.problem import MoveBatch, Rows
 from mjdmc.errors import ConfigError
-from mjdmc.studies import FIVE_A, FIVE_B, RING, SPANNING_TREE, STRONGLY_CONNECTED
+from mjdmc.apps.studies import FIVE_A, FIVE_B, RING, SPANNING_TREE, STRONGLY_CONNECTED
 
 
 class MoveOptimizer:

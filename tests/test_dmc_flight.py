@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from mjdmc.control.feedback.linear_model import AXES
-from mjdmc.studies import run_study, study
+from mjdmc.apps.studies import run_study, study
 
 SMALL_ANGLE = 0.245  # [rad] the linear model's validity bound (Appendix C)
 
@@ -98,6 +98,6 @@ def test_same_study_gives_the_same_trajectory():
 
 
 def test_hard_bounds_mode_flies_within_the_limits():
-    from mjdmc.studies import variant
+    from mjdmc.apps.studies import variant
     metrics, traj, team = run_study(replace(variant(study("baseline"), input_constraint="hard"), duration=20.0))
     assert np.all(np.abs(traj["inputs"]) <= team.config.limits.per_axis + 1e-9)

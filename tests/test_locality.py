@@ -9,7 +9,7 @@ from mjdmc.control.multiagent.network import Broadcasts, Network
 from mjdmc.control.multiagent.team import build_team
 from mjdmc.plant.quad import load_quad_params
 from mjdmc.plant.state import AgentStates
-from mjdmc.studies import RING, SPANNING_TREE, THESIS_STARTS
+from mjdmc.apps.studies import RING, SPANNING_TREE, THESIS_STARTS
 
 
 def _states(positions):

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from rerun.chunk import RrdReader
 
-from mjdmc.cli import main
+from mjdmc.apps.cli import main
 from mjdmc.control.feedback.hold import PositionHold
 from mjdmc.control.multiagent.team import build_team
 from mjdmc.plant.scene import Obstacle, SceneConfig, build_scene

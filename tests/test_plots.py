@@ -5,8 +5,8 @@ from pathlib import Path
 import numpy as np
 from matplotlib.image import imread
 
-from mjdmc.cli import main
-from mjdmc.plots import DPI, FIGSIZE, FIGURES
+from mjdmc.apps.cli import main
+from mjdmc.apps.plots import DPI, FIGSIZE, FIGURES
 from mjdmc.sim.distances import pair_distances, surface_clearances
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -44,7 +44,7 @@ def test_distance_helpers():
 
 def _figures(monkeypatch, n: int, obstacles: int = 0, steps: int = 30) -> dict:
     """write_figures on a synthetic run of `n` agents; returns the figures by name instead of saving them."""
-    import mjdmc.plots as plots
+    import mjdmc.apps.plots as plots
 
     rng = np.random.default_rng(0)
     t = np.arange(steps) * 0.05
@@ -93,7 +93,7 @@ def test_large_teams_draw_the_closest_pair_envelope_and_the_closest_pairs(monkey
 
 def test_near_agent_markers_match_the_pair_distances(monkeypatch):
     """The red markers (closer than 2 r_s to another agent), computed in time chunks."""
-    import mjdmc.plots as plots
+    import mjdmc.apps.plots as plots
 
     monkeypatch.setattr(plots, "CHUNK", 7)  # several chunks of time
     rng = np.random.default_rng(1)

@@ -5,8 +5,8 @@ from pathlib import Path
 import numpy as np
 from rerun.chunk import RrdReader
 
-from mjdmc.cli import main
-from mjdmc.recording import euler_to_quat_xyzw
+from mjdmc.apps.cli import main
+from mjdmc.apps.recording import RerunObserver, RerunTarget, euler_to_quat_xyzw
 from mjdmc.run import load_scenario, simulate
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -47,7 +47,7 @@ def test_recording_holds_the_scene_poses_predictions_and_series(tmp_path):
 def test_recording_does_not_change_the_simulation(tmp_path):
     scenario = load_scenario(CASE4, ["duration=3"])
     plain = simulate(scenario)
-    recorded = simulate(scenario, rerun_path=tmp_path / "r.rrd")
+    recorded = simulate(scenario, observers=[RerunObserver(RerunTarget(path=tmp_path / "r.rrd"))])
     for key, value in plain.trajectory.items():
         if key != "solve_time":  # wall-clock measurements
             np.testing.assert_array_equal(value, recorded.trajectory[key])

@@ -5,9 +5,9 @@ from pathlib import Path
 
 import pytest
 
-from mjdmc.cli import main
-from mjdmc.plots import FIGURES
-from mjdmc.reproduce import THESIS, scenario_files
+from mjdmc.apps.cli import main
+from mjdmc.apps.plots import FIGURES
+from mjdmc.apps.reproduce import THESIS, scenario_files
 
 
 def _image_links(markdown: Path) -> list[Path]:
@@ -71,7 +71,7 @@ def _metrics(safe: bool, consensus: float | None = 110.0, tilt: float = 0.1, q23
 
 
 def test_attribution_rests_on_the_thesis_models():
-    from mjdmc.reproduce import attribution
+    from mjdmc.apps.reproduce import attribution
 
     def fly(mujoco, linear, nonlinear):
         return {"mujoco": {"ok": mujoco}, "linear": {"ok": linear}, "nonlinear": {"ok": nonlinear}}
@@ -92,7 +92,7 @@ def test_attribution_rests_on_the_thesis_models():
 
 def test_case1_cause_follows_the_three_plants():
     """The ground is named as the cause of Case 1 only when the thesis' models reach consensus and MuJoCo does not."""
-    from mjdmc.reproduce import CAUSES, causes
+    from mjdmc.apps.reproduce import CAUSES, causes
 
     mujoco = _metrics(True, consensus=None)
     physics = causes({"case1": {"mujoco": mujoco, "linear": _metrics(True), "nonlinear": _metrics(True)}})
@@ -106,7 +106,7 @@ def test_case1_cause_follows_the_three_plants():
 
 
 def test_angle_and_baseline_causes_follow_the_three_plants():
-    from mjdmc.reproduce import CAUSES, causes
+    from mjdmc.apps.reproduce import CAUSES, causes
 
     tilted, small = _metrics(True, tilt=1.0), _metrics(True, tilt=0.15)
     (angles,) = [s for s in causes({"case2": {"mujoco": tilted, "linear": small, "nonlinear": small}})

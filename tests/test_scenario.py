@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from mjdmc.cli import main
+from mjdmc.apps.cli import main
 from mjdmc.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -102,7 +102,7 @@ def test_bad_override_exits_2(capsys):
 
 def test_run_writes_metrics_timeseries_and_resolved_scenario(tmp_path):
     out = tmp_path / "run"
-    proc = subprocess.run([sys.executable, "-m", "mjdmc.cli", "run", str(THESIS / "case2.toml"), "--out", str(out),
+    proc = subprocess.run([sys.executable, "-m", "mjdmc.apps.cli", "run", str(THESIS / "case2.toml"), "--out", str(out),
                            "--duration", "3", "--set", "control.move_suppression.z=1.1"],
                           capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr

@@ -14,7 +14,8 @@ import statistics
 import tempfile
 from pathlib import Path
 
-from mjdmc.bench import machine
+from mjdmc.apps.bench import machine
+from mjdmc.apps.recording import RerunObserver, RerunTarget
 from mjdmc.run import load_scenario, simulate
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -36,7 +37,7 @@ def main() -> None:
             rrd = Path(tmp) / f"{name}.rrd"
             for _ in range(args.repeats):
                 plain.append(simulate(scenario).metrics["wall_time_s"])
-                recorded.append(simulate(scenario, rerun_path=rrd).metrics["wall_time_s"])
+                recorded.append(simulate(scenario, observers=[RerunObserver(RerunTarget(path=rrd))]).metrics["wall_time_s"])
             a, b = statistics.median(plain), statistics.median(recorded)
             print(f"| {name} | {a:.2f} | {b:.2f} | {b / a:.2f}× | {rrd.stat().st_size / 1e6:.1f} |")
 

@@ -3,7 +3,7 @@
     .venv/bin/python tools/profile_loop.py [--agents 16] [--scene crowded] [--timestep 0.002] [--duration 10]
                                            [--out FILE]
 
-Builds `mjdmc.bench_scene.ring_scenario(agents, timestep, duration, scene)`,
+Builds `mjdmc.apps.bench_scene.ring_scenario(agents, timestep, duration, scene)`,
 flies it under pyinstrument and writes the call tree (text).  Run from an
 older checkout (with this file and `mjdmc/bench_scene.py` copied in) for a
 "before" profile, as docs/profile.md describes.
@@ -16,14 +16,14 @@ from pathlib import Path
 
 from pyinstrument import Profiler
 
-from mjdmc.bench_scene import ring_scenario
+from mjdmc.apps.bench_scene import ring_scenario
 from mjdmc.run import simulate
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--agents", type=int, default=16)
-    parser.add_argument("--scene", default="crowded", help="crowded or spread (mjdmc.bench_scene)")
+    parser.add_argument("--scene", default="crowded", help="crowded or spread (mjdmc.apps.bench_scene)")
     parser.add_argument("--timestep", type=float, default=0.002)
     parser.add_argument("--duration", type=float, default=10.0)
     parser.add_argument("--out", type=Path)

@@ -2,7 +2,7 @@
 
     .venv/bin/python tools/run_studies.py [--out docs/dmc_studies.md] [--jobs 2]
 
-Each study of `mjdmc.studies.STUDY_NAMES` runs in MuJoCo, plus the baseline
+Each study of `mjdmc.apps.studies.STUDY_NAMES` runs in MuJoCo, plus the baseline
 with the other reading of (4.3) ("normalised") and with hard Delta-u bounds
 instead of the barrier, for comparison.  Metrics JSON goes beside the report
 (`docs/dmc_studies.json`).
@@ -18,7 +18,7 @@ from dataclasses import replace
 from pathlib import Path
 
 from mjdmc.sim.metrics import pair_minima_lines
-from mjdmc.studies import STUDY_NAMES, run_study, study, variant
+from mjdmc.apps.studies import STUDY_NAMES, run_study, study, variant
 
 THESIS = {  # Table 6.2 (consensus time [s]) and Chapter 6 quotes
     "baseline": "conflicts Q23 0.0573 m and Q14 0.6462 m, 3-6 s; consensus (Case 2) 107.95 s",

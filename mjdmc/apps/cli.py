@@ -101,7 +101,7 @@ def _parser() -> argparse.ArgumentParser:
     bench.add_argument("--agents", type=int, nargs="+", metavar="N", help="team sizes (default 4 16 64)")
     bench.add_argument("--duration", type=float, help="simulated seconds per run (default 10)")
     bench.add_argument("--scene", dest="scenes", nargs="+", choices=["crowded", "spread"],
-                       help="benchmark rings (default both; see mjdmc.bench_scene)")
+                       help="benchmark rings (default both; see mjdmc.apps.bench_scene)")
     bench.add_argument("--repeats", type=int, help="runs per measurement, the median is reported (default 3)")
     bench.add_argument("--json", type=_path, default=Path("out") / "bench.json", help="results file")
     bench.add_argument("--markdown", type=_path, metavar="BENCHMARKS.md",
@@ -136,9 +136,12 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _run(args) -> int:
-    from mjdmc.output import (StagedFile, StagedFolder, check_distinct, check_output_file, check_output_folder,
-                              signal_pending, signals_deferred)
-    from mjdmc.run import RerunTarget, check_connect_url, load_scenario, simulate, write_output_files
+    from mjdmc.apps.output import (StagedFile, StagedFolder, check_distinct, check_output_file, check_output_folder,
+                                   signal_pending, signals_deferred)
+    from mjdmc.apps.recording import RerunObserver, RerunTarget, check_connect_url
+    from mjdmc.apps.run_files import write_output_files
+    from mjdmc.resources import resolve_scenario
+    from mjdmc.run import load_scenario, simulate
 
     overrides = list(args.overrides)
     if args.duration is not None:
@@ -146,9 +149,10 @@ def _run(args) -> int:
     if args.seed is not None:
         overrides.append(f"seed={args.seed}")
     scenario = load_scenario(args.scenario, overrides)
+    source = resolve_scenario(args.scenario)  # the file read (a shipped scenario's, for a name)
     out = args.out if args.out is not None else Path("out") / scenario.name
     # every output target is checked before anything is created, and created before the simulation
-    check_output_folder(out, protected=[args.scenario])
+    check_output_folder(out, protected=[source])
     if args.rerun is not None:
         check_output_file(args.rerun, ".rrd", "--rerun")
         check_distinct(out, {"--rerun": args.rerun})
@@ -157,19 +161,20 @@ def _run(args) -> int:
     staged = []
     try:
         with signals_deferred():  # a stage exists only once it is listed for removal
-            folder = StagedFolder(out, protected=[args.scenario])
+            folder = StagedFolder(out, protected=[source])
             staged.append(folder)
             recording = StagedFile(args.rerun, "--rerun") if args.rerun is not None else None
             if recording is not None:
                 staged.append(recording)
-        target = None
+        observers = []
         if recording is not None or args.spawn or args.connect is not None:
-            target = RerunTarget(path=recording.tmp if recording else None, spawn=args.spawn, connect=args.connect)
+            observers.append(RerunObserver(RerunTarget(path=recording.tmp if recording else None, spawn=args.spawn,
+                                                       connect=args.connect)))
         steps = round(scenario.duration / scenario.control.sample_time)
         from tqdm import tqdm
 
         with tqdm(total=steps, desc=scenario.name, unit="step", disable=args.quiet or None, leave=False) as bar:
-            result = simulate(scenario, on_step=bar.update, rerun=target)
+            result = simulate(scenario, on_step=bar.update, observers=observers)
         write_output_files(folder.tmp, result, plots=args.plots)
         with signals_deferred():
             if not signal_pending():  # else the signal, delivered on leaving, removes the stages
@@ -199,7 +204,7 @@ def _rerun_viewer() -> str:
 
 
 def _reproduce(args) -> int:
-    from mjdmc.reproduce import failed_runs, reproduce
+    from mjdmc.apps.reproduce import failed_runs, reproduce
 
     results = reproduce(args.out, jobs=args.jobs, only=args.only, duration=args.duration, doc=args.doc,
                         perturbed=args.perturbed, jitter=args.jitter, plants=tuple(args.plants))
@@ -215,7 +220,7 @@ def _reproduce(args) -> int:
 def _bench(args, argv) -> int:
     import json
 
-    from mjdmc.bench import QUICK, BenchConfig, markdown, run_bench, update_markdown, with_overrides
+    from mjdmc.apps.bench import QUICK, BenchConfig, markdown, run_bench, update_markdown, with_overrides
 
     config = with_overrides(QUICK if args.quick else BenchConfig(), args.agents, args.duration, args.repeats,
                             args.scenes)

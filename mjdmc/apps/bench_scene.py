@@ -59,4 +59,4 @@ def ring_scenario(n: int, timestep: float = 0.002, duration: float = 10.0, scene
                    formation=replace(base.formation, radius=float(radius)),
                    avoidance=replace(base.avoidance, directions=directions),
                    timestep=timestep, duration=duration,
-                   description=f"benchmark ring of {n} agents (mjdmc.bench_scene)")
+                   description=f"benchmark ring of {n} agents (mjdmc.apps.bench_scene)")

@@ -31,6 +31,7 @@ import os
 import shutil
 import socket
 import sys
+from dataclasses import dataclass
 from pathlib import Path
 from urllib.parse import urlparse
 
@@ -42,6 +43,7 @@ from mjdmc.control.feedback.linear_model import AXES
 from mjdmc.control.protocol import StepTelemetry
 from mjdmc.errors import ConfigError, MjdmcError
 from mjdmc.plant.state import AgentStates
+from mjdmc.run import formation_slots
 from mjdmc.sim.distances import pair_distances, surface_clearances
 
 PREDICTION_STRIDE = 10  # log every 10th predicted point (0.5 s apart)
@@ -78,9 +80,7 @@ FLUSH_TIMEOUT = 30.0  # [s] to deliver what is buffered to a viewer at the end
 
 def _grpc_url(url: str) -> str:
     """Check `url` names a Rerun gRPC endpoint that accepts connections (else a one-line error)."""
-    parsed = urlparse(url)
-    if parsed.scheme not in ("rerun", "rerun+http", "rerun+https") or not parsed.hostname:
-        raise ConfigError(f"--connect: expected a Rerun URL like {SPAWN_URL}, got {url!r}")
+    parsed = urlparse(check_connect_url(url))
     port = parsed.port or 9876
     try:
         socket.create_connection((parsed.hostname, port), timeout=2.0).close()
@@ -107,6 +107,35 @@ def _spawn_viewer(rec: rr.RecordingStream) -> None:
         _grpc_url(SPAWN_URL)
     except ConfigError:
         raise MjdmcError(f"--spawn: the Rerun viewer started but does not listen at {SPAWN_URL}") from None
+
+
+@dataclass(frozen=True)
+class RerunTarget:
+    """Where a run is streamed: an .rrd `path`, a viewer to `spawn`, a viewer URL to `connect` to."""
+
+    path: Path | None = None
+    spawn: bool = False
+    connect: str | None = None
+
+    def __post_init__(self) -> None:
+        if self.connect is not None:
+            check_connect_url(self.connect)
+
+
+def check_connect_url(url: str) -> str:
+    """`url` is a well-formed Rerun gRPC URL with a valid port (whether a viewer listens is checked
+    when the recording starts); else a one-line ConfigError."""
+    expected = "a Rerun URL like rerun+http://127.0.0.1:9876/proxy"
+    try:
+        parsed = urlparse(url)
+        port = parsed.port
+    except (TypeError, ValueError, AttributeError) as err:  # a bad IPv6 host, port out of range or not a number
+        raise ConfigError(f"--connect: expected {expected}, got {url!r} ({err})") from None
+    if parsed.scheme not in ("rerun", "rerun+http", "rerun+https") or not parsed.hostname:
+        raise ConfigError(f"--connect: expected {expected}, got {url!r}")
+    if port == 0:
+        raise ConfigError(f"--connect: expected a port in 1..65535, got {url!r}")
+    return url
 
 
 class RerunRecorder:
@@ -248,3 +277,25 @@ class RerunRecorder:
             raise MjdmcError(f"rerun: the recording could not be delivered ({err})") from None
         finally:
             self.rec.disconnect()
+
+
+class RerunObserver:
+    """Streams a run to `target` while it is simulated (a `mjdmc.run.RunObserver`)."""
+
+    def __init__(self, target: RerunTarget, flush_every: int = DEFAULT_FLUSH_EVERY):
+        if target.path is None and not target.spawn and target.connect is None:
+            raise ConfigError("rerun: expected a file path, spawn or a connect URL")
+        self.target, self.flush_every = target, flush_every
+        self.recorder: RerunRecorder | None = None
+
+    def start(self, scenario, scene, plant) -> None:
+        t = self.target
+        self.recorder = RerunRecorder(scene, formation_slots(scenario, scene.starts), scenario.avoidance.safety_radius,
+                                      scenario.control.limits.per_axis, path=t.path, spawn=t.spawn, connect=t.connect,
+                                      flush_every=self.flush_every, ground=plant.has_ground)
+
+    def step(self, time: float, states: AgentStates, inputs: np.ndarray, telemetry: StepTelemetry) -> None:
+        self.recorder.log_step(time, states, inputs, telemetry)
+
+    def close(self) -> None:
+        self.recorder.close()

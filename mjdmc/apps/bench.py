@@ -1,6 +1,6 @@
 """Benchmark harness (`mjdmc bench`, `tools/bench.py`): solver, controller and closed-loop speed.
 
-On the generated rings of N agents with avoidance on (`mjdmc.bench_scene`:
+On the generated rings of N agents with avoidance on (`mjdmc.apps.bench_scene`:
 "crowded", constraints active; "spread", none active), at 240 Hz physics
 and at the scenarios' 500 Hz (2 ms), one process, one core:
 
@@ -35,7 +35,7 @@ import mujoco
 import numpy as np
 import qpsolvers
 
-from mjdmc.bench_scene import SCENES, ring_scenario
+from mjdmc.apps.bench_scene import SCENES, ring_scenario
 from mjdmc.control.optimization.kernel import ProblemSlot, solve_moves
 from mjdmc.errors import ConfigError
 from mjdmc.plant.scene import SceneConfig, build_scene

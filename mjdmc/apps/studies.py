@@ -44,7 +44,7 @@ def __getattr__(name: str):
     if name in _CONSTANTS:
         which, field = _CONSTANTS[name]
         return getattr(study(which), field)
-    raise AttributeError(f"module 'mjdmc.studies' has no attribute {name!r}")
+    raise AttributeError(f"module 'mjdmc.apps.studies' has no attribute {name!r}")
 
 
 def run_study(scenario: Scenario) -> tuple[dict, dict, object]:

@@ -1,0 +1,64 @@
+"""The files of a run: what `mjdmc run` writes into its output folder.
+
+- `metrics.json`: the run's metrics (`mjdmc.sim.metrics.summarise`);
+- `timeseries.npz`: the run's trajectory, one row per control step
+  (`mjdmc.run`, where every array is listed);
+- `scenario.json`: the resolved scenario (after overrides);
+- with `plots`, the thesis' figure set (`mjdmc.apps.plots`).
+
+`write_outputs` writes them atomically (`mjdmc.apps.output`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from pathlib import Path
+
+import numpy as np
+
+from mjdmc.apps.output import atomic_output_dir, write_json
+from mjdmc.errors import MjdmcError
+from mjdmc.run import RunResult
+
+
+def _jsonable(obj):
+    if dataclasses.is_dataclass(obj):
+        return {k: _jsonable(v) for k, v in dataclasses.asdict(obj).items()}
+    if isinstance(obj, dict):
+        return {str(k): _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, Path):
+        return str(obj)
+    return obj
+
+
+def write_outputs(folder: Path, result: RunResult, plots: bool = False) -> None:
+    """metrics.json, timeseries.npz, scenario.json (and with `plots` the figures of
+    `mjdmc.apps.plots`) in `folder`, all or nothing (`mjdmc.apps.output.atomic_output_dir`: an
+    existing `folder` is replaced only if it is an earlier mjdmc output)."""
+    with atomic_output_dir(folder) as tmp:
+        write_output_files(tmp, result, plots)
+
+
+def write_output_files(folder: Path, result: RunResult, plots: bool = False) -> None:
+    """The files of `write_outputs` in an existing (staged) `folder`; a failure to write is an MjdmcError."""
+    try:
+        write_json(folder / "metrics.json", result.metrics)
+        np.savez_compressed(folder / "timeseries.npz", **result.trajectory)
+        (folder / "scenario.json").write_text(json.dumps(_jsonable(result.scenario), indent=2) + "\n")
+        if plots:
+            write_run_figures(folder, result)
+    except OSError as err:
+        raise MjdmcError(f"outputs: could not write {err.filename or folder} ({err.strerror or err})") from None
+
+
+def write_run_figures(folder: Path, result: RunResult) -> list[Path]:
+    """The thesis' figure set of a run (`mjdmc.apps.plots`) in `folder`."""
+    from mjdmc.apps.plots import write_figures
+
+    scenario, scene = result.scenario, result.simulation.scene
+    return write_figures(folder, result.trajectory, scenario.avoidance.safety_radius,
+                         scenario.control.limits.per_axis, scene.obstacle_centers, scene.obstacle_radii,
+                         scenario.name)
