@@ -16,15 +16,32 @@ in one line (`ConfigError`).  Schema (defaults are Table 6.1's):
                   barrier_weight = 1.0, torque_limit = 12.0, thrust_limit = 20.0,
                   solver = "proxqp", input_constraint = "barrier" | "hard",
                   consensus = "euler_step" | "normalised" | "information_state",
-                  engine = "batched" | "per_agent" (same results; see mjdmc.control.batched)
-    [formation]   shape = "ring" | "explicit", radius = 7.5, altitude = 15.0,
-                  altitude_step = 0.0, offsets = [[dx, dy], ...] (explicit)
+                  engine = "batched" | "per_agent" (same results; see mjdmc.control.multiagent.team),
+                  tilt_limit = rad (ours; default none, the thesis: rows |theta_hat|, |phi_hat| <=
+                  tilt_limit on the predicted world-aligned tilt at 27 sampled steps of the horizon, in (0, pi/2))
+    [formation]   shape = "ring" | "explicit" | "goals", radius = 7.5, altitude = 15.0,
+                  altitude_step = 0.0, offsets = [[dx, dy], ...] (explicit),
+                  goals = [[x, y, z], ...] (goals, ours: absolute goals, one per agent, z > 0;
+                  no consensus, psi_d = 0), lead = 3.0 [m] (goals: the desired position is at
+                  most this far ahead on the line to the goal)
     [topology]    adjacency = N x N of 0/1 (a_ij = 1: i receives from j), required
-    [avoidance]   method = "none" | "case1" .. "case4" | a registered rule (case = 0..4 is an
-                  alias of "none", "case1" .. "case4"), safety_radius = 0.75, distance = r_a,
+    [avoidance]   method = "none" | "case1" .. "case4" | "separating" | a registered rule (case = 0..4
+                  is an alias of "none", "case1" .. "case4"), safety_radius = 0.75, distance = r_a,
                   directions = [...] (Case 2), evasion = [...] (Case 3),
                   rule = "shape" | "side" (Cases 2, 4), evasion_floor = z [m] (Cases 1, 3; variants
-                  only), params = {...} (a registered rule's own parameters)
+                  only), params = {...} (a registered rule's own parameters),
+                  neighbours = "graph" | "range" (whom the rule knows of: the consensus in-neighbours,
+                  the thesis' reading and the default, or every agent within sensing_range),
+                  sensing_range = 12.0 [m] (> 2 r_s; also the separating rule's range)
+                  "separating" (ours, mjdmc.control.avoidance.separating), params:
+                  steps = K (0: the whole horizon; else rows over the first K steps), step_growth
+                  = 0.2 (the constrained steps' spacing grows by this fraction), margin = 0.1 [m]
+                  (planning margin over r_s), tightening = 0.001 [m per step] (the floor r_s +
+                  min(margin / 2, tightening (k - 1))), stiffness = 100 (>= 1, the first steps' row
+                  scale), conflict = 2.0 [m] (rows for pairs whose plans come within 2 (r_s +
+                  margin) + conflict), deadlock_time = 2.0 [s], deadlock_speed = 0.2 [m/s],
+                  deadlock_band = 0.3 [m], deadlock_angle = 25.0 [deg], deadlock_hold = 8.0 [s]
+                  (mjdmc.control.avoidance.separating, docs/avoidance.md)
     [[agents]]    start = [x, y, z, psi]      (at least one)
     [[obstacles]] center = [x, y, z], radius = r
 
@@ -82,12 +99,13 @@ SCHEMA: dict[str, Any] = {
     "control": {"sample_time": NUMBER, "prediction_horizon": INTEGER, "control_horizon": INTEGER,
                 "move_suppression": "lambda", "setpoint_filter": NUMBER, "barrier_weight": NUMBER,
                 "torque_limit": NUMBER, "thrust_limit": NUMBER, "solver": STRING,
-                "input_constraint": STRING, "consensus": STRING, "engine": STRING},
+                "input_constraint": STRING, "consensus": STRING, "engine": STRING, "tilt_limit": NUMBER},
     "formation": {"shape": STRING, "radius": NUMBER, "altitude": NUMBER, "altitude_step": NUMBER,
-                  "offsets": "pairs"},
+                  "offsets": "pairs", "goals": "points", "lead": NUMBER},
     "topology": {"adjacency": "matrix"},
-    "avoidance": {"method": STRING, "case": INTEGER, "params": "table", "safety_radius": NUMBER, "distance": NUMBER, "directions": "strings",
-                  "evasion": "integers", "rule": STRING, "evasion_floor": NUMBER},
+    "avoidance": {"method": STRING, "case": INTEGER, "params": "table", "safety_radius": NUMBER, "distance": NUMBER,
+                  "directions": "strings", "evasion": "integers", "rule": STRING, "evasion_floor": NUMBER,
+                  "neighbours": STRING, "sensing_range": NUMBER},
     "agents": [{"start": "vector4"}],
     "obstacles": [{"center": "vector3", "radius": NUMBER}],
 }
@@ -201,6 +219,10 @@ def _check(path: str, kind: str, value) -> None:
         if not isinstance(value, list) or not all(
                 isinstance(p, list) and len(p) == 2 and all(_is_number(v) for v in p) for p in value):
             fail("a list of [dx, dy] pairs")
+    elif kind == "points":
+        if not isinstance(value, list) or not all(
+                isinstance(p, list) and len(p) == 3 and all(_is_number(v) for v in p) for p in value):
+            fail("a list of [x, y, z] points")
     elif kind == "matrix":
         if not isinstance(value, list) or not all(isinstance(r, list) and all(_is_number(v) for v in r)
                                                   for r in value):
@@ -436,8 +458,9 @@ def scenario_from_tree(tree: dict) -> Scenario:
     timestep = float(tree.get("physics", {}).get("timestep", 0.002))
     _check_timing(float(tree["duration"]), timestep, control.sample_time, n)
     form = dict(tree.get("formation", {}))
-    if "offsets" in form:
-        form["offsets"] = tuple(tuple(p) for p in form["offsets"])
+    for key in ("offsets", "goals"):
+        if key in form:
+            form[key] = tuple(tuple(p) for p in form[key])
     formation = FormationConfig(**form)
     formation.slot_offsets(n)  # validates shape, radius and offsets against n
     altitudes(n, formation.altitude, formation.altitude_step)

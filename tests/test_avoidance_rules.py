@@ -5,7 +5,7 @@ import pytest
 
 from mjdmc.control.avoidance import AvoidanceConfig, Knowledge, OutputRows, RuleContext, avoidance_rule
 from mjdmc.control.avoidance.table_5_1 import shape_bounds
-from mjdmc.control.dmc.problems import move_problems
+from mjdmc.control.dmc.problems import move_problems, row_capacity
 from mjdmc.control.multiagent.network import Inbox
 from mjdmc.errors import ConfigError
 
@@ -160,9 +160,13 @@ def test_a_row_that_couples_axes_makes_one_problem_over_x_y_z():
     du = rng.normal(size=(3, 2))
     predicted = np.array([free[a] + G[a] @ du[a] for a in range(3)])  # (3, 5)
     value = w @ predicted[:, 1:4]
-    np.testing.assert_allclose(batch.rows.matrix[0] @ du.reshape(-1), value - w @ free[:3, 1:4], atol=1e-12)
-    np.testing.assert_allclose(batch.rows.low[0], -1.0 - w @ free[:3, 1:4])
-    np.testing.assert_allclose(batch.rows.high[0], 0.5 - w @ free[:3, 1:4])
+    np.testing.assert_allclose(batch.rows.matrix[0, :3] @ du.reshape(-1), value - w @ free[:3, 1:4], atol=1e-12)
+    np.testing.assert_allclose(batch.rows.low[0, :3], -1.0 - w @ free[:3, 1:4])
+    np.testing.assert_allclose(batch.rows.high[0, :3], 0.5 - w @ free[:3, 1:4])
+    # the rest pads the problem to its row capacity with inactive rows (zero, -inf, +inf)
+    assert batch.rows.matrix.shape[1] == row_capacity(3)
+    assert not batch.rows.matrix[0, 3:].any()
+    assert np.all(batch.rows.low[0, 3:] == -INF) and np.all(batch.rows.high[0, 3:] == INF)
 
 
 @pytest.mark.parametrize("config, message", [

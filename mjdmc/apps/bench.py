@@ -1,8 +1,9 @@
 """Benchmark harness (`mjdmc bench`, `tools/bench.py`): solver, controller and closed-loop speed.
 
 On the generated rings of N agents with avoidance on (`mjdmc.apps.bench_scene`:
-"crowded", constraints active; "spread", none active), at 240 Hz physics
-and at the scenarios' 500 Hz (2 ms), one process, one core:
+"crowded", the thesis' Case 2, constraints active; "spread", none active) and
+the antipodal swap flown by the separating rule ("swap", constraints active),
+at 240 Hz physics and at the scenarios' 500 Hz (2 ms), one process, one core:
 
 (a) per-axis solve time: every axis problem of the closed loop with the
     default solver (median, p99); and the axis problems with an active output
@@ -36,7 +37,7 @@ import numpy as np
 import qpsolvers
 
 from mjdmc.apps.bench_scene import SCENES, ring_scenario
-from mjdmc.control.optimization.kernel import ProblemSlot, solve_moves
+from mjdmc.control.optimization.kernel import ProblemSlot, check_solver, solve_moves
 from mjdmc.errors import ConfigError
 from mjdmc.plant.scene import SceneConfig, build_scene
 
@@ -50,10 +51,11 @@ class BenchConfig:
 
     agents: tuple[int, ...] = (4, 16, 64)
     timesteps: tuple[float, ...] = (1 / 240, 0.002)
-    scenes: tuple[str, ...] = ("crowded", "spread")
+    scenes: tuple[str, ...] = SCENES
     duration: float = 10.0
     repeats: int = 3
     solver_agents: int = 16  # team size whose constrained problems are replayed per solver (else the first)
+    solver: str | None = None  # the QP backend of every closed loop (None: the scenes' own, proxqp)
 
     def validate(self) -> None:
         if not self.agents or any(n < 3 for n in self.agents):
@@ -64,6 +66,8 @@ class BenchConfig:
             raise ConfigError(f"bench.scene: expected some of {sorted(SCENES)}, got {self.scenes}")
         if self.repeats < 1:
             raise ConfigError(f"bench.repeats: expected a positive integer, got {self.repeats}")
+        if self.solver is not None:
+            check_solver(self.solver)
 
 
 QUICK = BenchConfig(agents=(4, 16, 64), timesteps=(1 / 240,), duration=2.0, repeats=1, solver_agents=4)
@@ -99,12 +103,15 @@ def mujoco_only(n: int, timestep: float, duration: float, scene: str = "crowded"
     return time.perf_counter() - tic
 
 
-def closed_loop(n: int, timestep: float, duration: float, scene: str = "crowded"):
+def closed_loop(n: int, timestep: float, duration: float, scene: str = "crowded", solver: str | None = None):
     """One closed-loop run: (wall time of the loop [s], per-axis samples [s], per-agent step samples [s],
-    metrics)."""
+    metrics); `solver` replaces the scene's QP backend."""
     from mjdmc.run import simulate
 
-    result = simulate(ring_scenario(n, timestep, duration, scene))
+    scenario = ring_scenario(n, timestep, duration, scene)
+    if solver is not None:
+        scenario = replace(scenario, control=replace(scenario.control, solver=solver))
+    result = simulate(scenario)
     axis = result.trajectory["solve_time"]  # (T, N, 4)
     result.metrics["constrained_share"] = float(result.trajectory["constraint_active"].any(axis=2).mean())
     return result.metrics["wall_time_s"], axis.reshape(-1), axis.sum(axis=2).reshape(-1), result.metrics
@@ -160,7 +167,8 @@ def run_bench(config: BenchConfig = BenchConfig(), progress=print) -> dict:
     """Measure everything in `config`; returns the JSON-ready results."""
     config.validate()
     results = {"machine": machine(), "config": {"agents": list(config.agents), "timesteps": list(config.timesteps),
-                                                "duration_s": config.duration, "repeats": config.repeats},
+                                                "duration_s": config.duration, "repeats": config.repeats,
+                                                "solver": config.solver},
                "loops": [], "solvers": {}}
     solver_agents = config.solver_agents if config.solver_agents in config.agents else config.agents[0]
     for scene, timestep, n in [(s, t, n) for s in config.scenes for t in config.timesteps for n in config.agents]:
@@ -168,7 +176,7 @@ def run_bench(config: BenchConfig = BenchConfig(), progress=print) -> dict:
         for r in range(config.repeats):
             record = (r == 0 and n == solver_agents and timestep == config.timesteps[0]
                       and scene == SOLVER_SCENE)
-            wall, axis, agent, metrics = closed_loop(n, timestep, config.duration, scene)
+            wall, axis, agent, metrics = closed_loop(n, timestep, config.duration, scene, config.solver)
             walls.append(wall)
             mj.append(mujoco_only(n, timestep, config.duration, scene))
             if record:
@@ -214,7 +222,8 @@ def markdown(results: dict, command: str) -> str:
     lines = [MARK_BEGIN, "", f"Command: `{command}`", "",
              f"Machine: {m['processor']}, {m['cores']} cores (one used), {m['machine']}, Python {m['python']}, "
              f"MuJoCo {m['mujoco']}, NumPy {m['numpy']}. {results['config']['duration_s']:g} s simulated per run, "
-             f"median of {results['config']['repeats']}.", "",
+             f"median of {results['config']['repeats']}; QP backend: "
+             f"{results['config'].get('solver') or 'the scenes’ own (proxqp)'}.", "",
              "| scene | N | physics | closed loop [× real time] | MuJoCo alone [× real time] | cost ratio loop / MuJoCo | "
              "agent-steps constrained | axis solve median / p99 [µs] | agent step median / p99 [µs] | "
              "QP failures / inexact |",
@@ -257,7 +266,9 @@ def update_markdown(path: Path, section: str) -> None:
     path.write_text(text)
 
 
-def with_overrides(config: BenchConfig, agents=None, duration=None, repeats=None, scenes=None) -> BenchConfig:
+def with_overrides(config: BenchConfig, agents=None, duration=None, repeats=None, scenes=None,
+                   solver=None) -> BenchConfig:
     changes = {k: v for k, v in (("agents", tuple(agents) if agents else None), ("duration", duration),
-                                 ("repeats", repeats), ("scenes", tuple(scenes) if scenes else None)) if v is not None}
+                                 ("repeats", repeats), ("scenes", tuple(scenes) if scenes else None),
+                                 ("solver", solver)) if v is not None}
     return replace(config, **changes)

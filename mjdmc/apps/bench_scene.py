@@ -1,4 +1,4 @@
-"""Generated benchmark scenarios: a ring of N agents with avoidance on.
+"""Generated benchmark scenarios: a ring of N agents with avoidance on, and an antipodal swap.
 
 `ring_scenario(n, timestep)` takes every controller and avoidance setting
 from `scenarios/thesis/case2.toml` (Table 6.1, Case 2, r_a = 7 m) and
@@ -16,6 +16,13 @@ changes only what depends on N:
   avoidance is evaluated every step but no constraint becomes active;
 - topology: the undirected ring, agent i hears i - 1 and i + 1;
 - avoidance directions: x, z, y, z repeating (case2.toml's pattern).
+
+The scene "swap" is the separating rule's (`swap_scenario`): the antipodal
+swap on a circle of `mjdmc generate circle --agents N` (starts on the ground
+2.5 m apart, or on a circle of 8 m, goals opposite at 10 m altitude,
+`method = "separating"`, range sensing, tilt rows): the neighbours' plans
+conflict from the first steps, so its constraints are active for most
+agent-steps.
 """
 
 from __future__ import annotations
@@ -30,7 +37,9 @@ from mjdmc.scenario import Scenario, load_scenario
 
 BASE = thesis_scenario("case2")
 SLOT_SPACING = 2 * 7.5 * np.sin(np.pi / 4)  # [m], the thesis' 4-agent ring
-SCENES = {"crowded": 0.6, "spread": 0.8}  # start ring radius / formation radius
+RINGS = {"crowded": 0.6, "spread": 0.8}  # start ring radius / formation radius
+SWAP = "swap"
+SCENES = (*RINGS, SWAP)
 
 
 def ring_adjacency(n: int) -> np.ndarray:
@@ -47,7 +56,9 @@ def ring_scenario(n: int, timestep: float = 0.002, duration: float = 10.0, scene
         raise ConfigError(f"bench.agents: expected an integer >= 3, got {n}")
     if scene not in SCENES:
         raise ConfigError(f"bench.scene: expected one of {sorted(SCENES)}, got {scene!r}")
-    start_scale = SCENES[scene]
+    if scene == SWAP:
+        return swap_scenario(n, timestep, duration)
+    start_scale = RINGS[scene]
     base = load_scenario(BASE)
     radius = SLOT_SPACING / (2 * np.sin(np.pi / n))
     angles = 2 * np.pi * (np.arange(n) + 0.5) / n
@@ -60,3 +71,14 @@ def ring_scenario(n: int, timestep: float = 0.002, duration: float = 10.0, scene
                    avoidance=replace(base.avoidance, directions=directions),
                    timestep=timestep, duration=duration,
                    description=f"benchmark ring of {n} agents (mjdmc.apps.bench_scene)")
+
+
+def swap_scenario(n: int, timestep: float = 0.002, duration: float = 10.0) -> Scenario:
+    """The separating rule's benchmark: the generated antipodal circle swap of `n` agents
+    (`mjdmc.apps.generate`), at physics `timestep` [s], `duration` [s]."""
+    from mjdmc.apps.generate import Options, scenario_tree
+    from mjdmc.scenario import scenario_from_tree
+
+    scenario = scenario_from_tree(scenario_tree(Options("circle", n, duration=duration)))
+    return replace(scenario, name=f"swap{n}", timestep=timestep,
+                   description=f"benchmark antipodal swap of {n} agents (mjdmc.apps.bench_scene)")

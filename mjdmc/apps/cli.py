@@ -1,4 +1,4 @@
-"""Command line: `mjdmc run SCENARIO.toml`, `mjdmc reproduce`, `mjdmc bench`.
+"""Command line: `mjdmc run SCENARIO.toml`, `mjdmc reproduce`, `mjdmc bench`, `mjdmc generate`.
 
 Exit codes (docs/cli.md): 0 success, 2 bad input (one line naming the field,
 before any simulation), 1 runtime failure, 130 / 143 interrupted by SIGINT /
@@ -100,12 +100,31 @@ def _parser() -> argparse.ArgumentParser:
     bench.add_argument("--quick", action="store_true", help="2 s runs, one repeat, 240 Hz only (under a minute)")
     bench.add_argument("--agents", type=int, nargs="+", metavar="N", help="team sizes (default 4 16 64)")
     bench.add_argument("--duration", type=float, help="simulated seconds per run (default 10)")
-    bench.add_argument("--scene", dest="scenes", nargs="+", choices=["crowded", "spread"],
-                       help="benchmark rings (default both; see mjdmc.apps.bench_scene)")
+    bench.add_argument("--scene", dest="scenes", nargs="+", choices=["crowded", "spread", "swap"],
+                       help="benchmark scenes (default all: the thesis' Case 2 rings crowded and spread, the "
+                       "separating rule's swap; see mjdmc.apps.bench_scene)")
     bench.add_argument("--repeats", type=int, help="runs per measurement, the median is reported (default 3)")
+    bench.add_argument("--solver", help="QP backend of every closed loop (default: the scenes' own, proxqp)")
     bench.add_argument("--json", type=_path, default=Path("out") / "bench.json", help="results file")
     bench.add_argument("--markdown", type=_path, metavar="BENCHMARKS.md",
                        help="write the table between the bench markers of this file")
+    gen = sub.add_parser("generate", help="write a generated swarm scenario (swaps, random boxes, formation "
+                         "changes, an obstacle forest; mjdmc.apps.generate)")
+    gen.add_argument("kind", choices=["circle", "sphere", "box", "formation", "forest", "dense"],
+                     help="what to generate (see mjdmc.apps.generate)")
+    gen.add_argument("--agents", type=int, required=True, metavar="N", help="team size")
+    gen.add_argument("--seed", type=int, default=0, help="seed of the random kinds (box, dense, forest)")
+    gen.add_argument("--radius", type=float, help="circle or sphere radius [m]")
+    gen.add_argument("--altitude", type=float, help="goal altitude (sphere: its centre's) [m]")
+    gen.add_argument("--side", type=float, help="box side, forest length [m]")
+    gen.add_argument("--spacing", type=float, default=2.5, help="least distance between starts, between goals [m]")
+    gen.add_argument("--obstacles", type=int, default=12, help="spheres of the forest")
+    gen.add_argument("--duration", type=float, help="simulated seconds (default from the longest path)")
+    gen.add_argument("--method", default="separating", choices=["separating", "none"],
+                     help="avoidance (none: the same scenario without avoidance)")
+    gen.add_argument("--name", help="scenario name (default KIND<N>)")
+    gen.add_argument("--solver", help="control.solver of the scenario (default: the DMC's, proxqp)")
+    gen.add_argument("--out", type=_path, required=True, metavar="FILE.toml", help="the scenario file to write")
     return parser
 
 
@@ -122,6 +141,8 @@ def main(argv: list[str] | None = None) -> int:
             return _reproduce(args)
         if args.command == "bench":
             return _bench(args, argv)
+        if args.command == "generate":
+            return _generate(args)
     except ConfigError as err:
         print(f"mjdmc: error: {_one_line(err)}", file=sys.stderr)
         return 2
@@ -223,7 +244,7 @@ def _bench(args, argv) -> int:
     from mjdmc.apps.bench import QUICK, BenchConfig, markdown, run_bench, update_markdown, with_overrides
 
     config = with_overrides(QUICK if args.quick else BenchConfig(), args.agents, args.duration, args.repeats,
-                            args.scenes)
+                            args.scenes, args.solver)
     results = run_bench(config)
     results["command"] = "mjdmc " + " ".join(argv if argv is not None else sys.argv[1:])
     args.json.parent.mkdir(parents=True, exist_ok=True)
@@ -232,6 +253,18 @@ def _bench(args, argv) -> int:
     if args.markdown is not None:
         update_markdown(args.markdown, section)
     print(section)
+    return 0
+
+
+def _generate(args) -> int:
+    from mjdmc.apps.generate import Options, write_scenario
+
+    options = Options(kind=args.kind, agents=args.agents, seed=args.seed, radius=args.radius, altitude=args.altitude,
+                      side=args.side, spacing=args.spacing, obstacles=args.obstacles, duration=args.duration,
+                      method=args.method, name=args.name, solver=args.solver)
+    tree = write_scenario(options, args.out)
+    print(f"wrote {args.out}: {tree['name']}, {args.agents} agents, {len(tree['obstacles'])} obstacles, "
+          f"{tree['duration']:g} s")
     return 0
 
 

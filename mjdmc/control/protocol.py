@@ -22,7 +22,7 @@ import numpy as np
 from mjdmc.errors import ConfigError
 from mjdmc.plant.state import AgentStates
 
-COUNTERS = ("softened", "inexact", "qp_calls", "newton_iterations")
+COUNTERS = ("softened", "inexact", "qp_calls", "newton_iterations", "deadlocks")
 
 
 @dataclass(frozen=True)
@@ -35,7 +35,7 @@ class StepTelemetry:
         desired: (N, 4) desired (x, y, z, psi) [m, rad].
         predictions: (N, 3, n_p) predicted x, y, z over the horizon [m].
         counters: per name of `COUNTERS`, (N,) counts of this step (softened and inexact
-            problems, QP subproblems, Newton iterations).
+            problems, QP subproblems, Newton iterations, deadlocks an avoidance rule detected).
     """
 
     solve_time: np.ndarray | None = None

@@ -10,6 +10,10 @@ p_bar and o_bar being the team's mean position and mean slot offset (the
 formation is leaderless, so slots are relative to the team's centre); the
 consensus time is the first control instant after which e stays at or
 below the tolerance (default 0.05 m) until the end of the run, or None.
+
+`deadlocks`: the deadlocks the avoidance rule detected and broke (the
+separating rule's, `mjdmc.control.avoidance.separating`), None for a rule
+that detects none.
 """
 
 from __future__ import annotations
@@ -104,6 +108,7 @@ def summarise(name: str, traj: dict, sim, offsets: np.ndarray, altitudes: np.nda
         "max_abs_input": {a: float(np.max(np.abs(inputs[:, :, k]))) for k, a in enumerate(AXES)},
         "qp_failures": counters.get("softened"),
         "qp_inexact": counters.get("inexact"),
+        "deadlocks": counters.get("deadlocks"),
         "saturated_rotor_commands": sim.saturated_rotor_commands,
         "solve_time_ms": solve_time_stats(traj["solve_time"]) if "solve_time" in traj else None,
         "wall_time_s": wall_time,

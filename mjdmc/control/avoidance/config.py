@@ -12,6 +12,8 @@ from mjdmc.errors import ConfigError
 
 #: the thesis' cases by number: the scenario key `avoidance.case` is an alias of `avoidance.method`
 CASE_METHODS = {0: "none", 1: "case1", 2: "case2", 3: "case3", 4: "case4"}
+#: whom an agent's avoidance rule knows of (`AvoidanceConfig.neighbours`)
+NEIGHBOURS = ("graph", "range")
 
 
 @dataclass(frozen=True)
@@ -32,6 +34,14 @@ class AvoidanceConfig:
         evasion_floor: Cases 1 and 3, our variant: z_max of (5.12)/(5.14)
             is never set below this altitude [m] (None: the thesis, no floor).
         params: further parameters of a user's rule (a TOML table; the rule validates them).
+        neighbours: whom an agent's rule knows of: "graph" (the thesis' reading: its consensus
+            in-neighbours' messages) or "range" (every agent within `sensing_range` of it,
+            whatever the graph; `mjdmc.control.multiagent.network`).  Consensus always uses the graph.
+        sensing_range: [m] the range of "range" sensing (and of the separating rule's neighbours
+            and obstacles), > 2 r_s.  The default, 12 m, is measured for the separating rule
+            (docs/avoidance.md): flying the generated swarms at up to 3.2 m/s, two agents' plans
+            first came within the rule's conflict distance when the agents were at most 9.7 m
+            apart, so every pair is sensed before its rows are needed.
     """
 
     method: str = "none"
@@ -42,6 +52,8 @@ class AvoidanceConfig:
     rule: str = "shape"
     evasion_floor: float | None = None
     params: dict[str, Any] = field(default_factory=dict)
+    neighbours: str = "graph"
+    sensing_range: float = 12.0
 
     @property
     def enabled(self) -> bool:
@@ -53,6 +65,11 @@ class AvoidanceConfig:
             raise ConfigError(f"avoidance.method: expected a string, got {self.method!r}")
         if not (np.isfinite(self.safety_radius) and self.safety_radius > 0):
             raise ConfigError(f"avoidance.safety_radius: expected a positive number, got {self.safety_radius}")
+        if self.neighbours not in NEIGHBOURS:
+            raise ConfigError(f"avoidance.neighbours: expected one of {NEIGHBOURS}, got {self.neighbours!r}")
+        if not (np.isfinite(self.sensing_range) and self.sensing_range > 2 * self.safety_radius):
+            raise ConfigError(f"avoidance.sensing_range: expected a number of metres > 2 r_s = "
+                              f"{2 * self.safety_radius}, got {self.sensing_range}")
         if not self.enabled:
             return
         spec = avoidance_rule(self.method)

@@ -52,7 +52,8 @@ class Knowledge:
     """What A agents (team indices `agents`) know at time `time` [s]: their measured positions (A, 3)
     [m] and velocities (A, 3) [m/s], their corrected free predictions (A, 3, n_p) of x, y, z over the
     horizon (4.14), the messages they received (`inbox.receiver` indexes the A agents), and the
-    obstacles."""
+    obstacles.  For a rule that `wants_predictions`, `plan` (A, 3, n_p) is what each agent broadcast
+    as its own prediction (the same array its receivers see in `Inbox.prediction`; None otherwise)."""
 
     agents: np.ndarray
     time: float
@@ -62,6 +63,7 @@ class Knowledge:
     inbox: Inbox
     obstacle_centers: np.ndarray
     obstacle_radii: np.ndarray
+    plan: np.ndarray | None = None
 
     @property
     def size(self) -> int:
@@ -71,7 +73,9 @@ class Knowledge:
 @dataclass(frozen=True)
 class OutputRows:
     """R rows lower <= weights . y_hat(t + k) <= upper for k = first .. last (1-based horizon steps,
-    inclusive); `agent` (R,) indexes the A agents of the `Knowledge`; weights (R, 3) on (x, y, z)."""
+    inclusive); `agent` (R,) indexes the A agents of the `Knowledge`; weights (R, 3) on (x, y, z).
+    `deadlocks` (A,): deadlocks the rule detected at this step, per agent (None: the rule does not
+    detect any); the team counts them in the run's `deadlocks` metric."""
 
     agent: np.ndarray
     weights: np.ndarray
@@ -79,6 +83,7 @@ class OutputRows:
     last: np.ndarray
     lower: np.ndarray
     upper: np.ndarray
+    deadlocks: np.ndarray | None = None
 
     def __len__(self) -> int:
         return len(self.agent)
@@ -103,6 +108,17 @@ class OutputRows:
             return cls.none()
         return cls(*(np.concatenate([getattr(p, f) for p in parts]) for f in
                      ("agent", "weights", "first", "last", "lower", "upper")))
+
+
+def sampled_steps(last: int, growth: float) -> np.ndarray:
+    """1-based horizon steps 1 .. last at growing spacing: k -> k + max(1, floor(growth k)), and `last`
+    (growth 0: every step).  For growth 0.2 and last = 180: 27 steps, every step up to 10, then 12, 14,
+    16, 19, 22, 26, ... 151, 180: dense where the moves change the prediction fast, sparse where it
+    has settled."""
+    steps = [1]
+    while steps[-1] < last:
+        steps.append(min(last, steps[-1] + max(1, int(growth * steps[-1]))))
+    return np.array(steps)
 
 
 class AvoidanceRule(Protocol):

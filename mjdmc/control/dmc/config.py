@@ -35,6 +35,10 @@ class DmcConfig:
             problem shape) or "per_agent" (each agent stepped alone on its own
             inbox); two ways of batching the same computation
             (`mjdmc.control.multiagent.team`), with identical results.
+        tilt_limit: [rad] None (the thesis: no bound on the tilt), or a bound on the predicted
+            world-aligned tilt: rows |theta_hat(k)|, |phi_hat(k)| <= tilt_limit over the horizon in
+            every agent's x and y problems, predicted by the DMC's own closed-loop model
+            (`mjdmc.control.dmc.design.TiltModel`), so that the linear model stays valid in flight.
     """
 
     sample_time: float = 0.05
@@ -48,6 +52,7 @@ class DmcConfig:
     input_constraint: str = "barrier"
     consensus: str = "euler_step"
     engine: str = "batched"
+    tilt_limit: float | None = None
 
     def __post_init__(self) -> None:
         lam = self.move_suppression
@@ -73,6 +78,8 @@ class DmcConfig:
         KernelSettings(mode=self.input_constraint, barrier_weight=self.barrier_weight)  # validates mu
         if self.engine not in ENGINES:
             raise ConfigError(f"control.engine: expected one of {ENGINES}, got {self.engine!r}")
+        if self.tilt_limit is not None and not (np.isfinite(self.tilt_limit) and 0 < self.tilt_limit < np.pi / 2):
+            raise ConfigError(f"control.tilt_limit: expected a number of radians in (0, pi/2), got {self.tilt_limit}")
         if self.consensus not in CONSENSUS_READINGS:
             raise ConfigError(f"control.consensus: expected one of {CONSENSUS_READINGS}, got {self.consensus!r}")
 

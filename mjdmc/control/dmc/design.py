@@ -1,4 +1,16 @@
-"""What every DMC agent of a team shares: the feedback law and the four axes' DMC models."""
+"""What every DMC agent of a team shares: the feedback law, the four axes' DMC models, and the tilt model.
+
+The tilt model (`TiltModel`, for `control.tilt_limit`): the x and y axes'
+closed loops (4.1) with state s = (p, p_dot, tilt, tilt_dot) and DMC input
+v = u_mpc predict their world-aligned tilt theta_w (x) and phi_w (y)
+(`mjdmc.plant.tilt`) over the horizon as
+
+    tilt_hat(k) = F(k) s + h(k) u_mpc + (H du)(k),   k = 1..n_p,
+
+F(k) = e_3' Acl^k, h the tilt's step response to v and H its dynamic matrix
+(4.2) (`mjdmc.control.feedback.step_response.state_response`): the same
+model whose position step response is the DMC's G.
+"""
 
 from __future__ import annotations
 
@@ -7,10 +19,40 @@ from dataclasses import dataclass
 import numpy as np
 
 from mjdmc.control.dmc.config import DmcConfig
-from mjdmc.control.dmc.dynamic_matrix import AxisDmcModel
+from mjdmc.control.dmc.dynamic_matrix import AxisDmcModel, dynamic_matrix
 from mjdmc.control.feedback.linear_model import AXES
 from mjdmc.control.feedback.state_feedback import StateFeedback
-from mjdmc.control.feedback.step_response import step_response
+from mjdmc.control.feedback.step_response import state_response, step_response
+
+TILT_AXES = ("x", "y")
+TILT_COMPONENT = 2  # the tilt's index in the x and y axis states (p, p_dot, tilt, tilt_dot)
+
+
+@dataclass(frozen=True)
+class TiltModel:
+    """The predicted world-aligned tilt of the x and y axes: free (2, n_p, 4) the maps F(k) from the
+    axis state, step (2, n_p) the step responses h(k) to v [rad per unit of v], G (2, n_p, n_u) their
+    dynamic matrices."""
+
+    free: np.ndarray
+    step: np.ndarray
+    G: np.ndarray
+
+    def at(self, steps: np.ndarray) -> "TiltModel":
+        """The model at the 1-based horizon steps `steps` only (rows of F, h and G)."""
+        return TiltModel(self.free[:, steps - 1], self.step[:, steps - 1], self.G[:, steps - 1])
+
+    def free_response(self, states: tuple[np.ndarray, np.ndarray], u_mpc: np.ndarray) -> np.ndarray:
+        """(A, 2, steps) predicted tilt [rad] without new moves, from the x and y axis states (A, 4) each
+        and the DMC inputs u_mpc (A, 2) of x and y.  (A sum over the four state components, not a BLAS
+        product, so that an agent's prediction does not depend on how many are computed with it.)"""
+        out = np.empty((len(u_mpc), 2, self.step.shape[1]))
+        for a, s in enumerate(states):
+            total = u_mpc[:, a, None] * self.step[a]
+            for c in range(s.shape[1]):
+                total = total + s[:, c, None] * self.free[a, :, c]
+            out[:, a] = total
+        return out
 
 
 @dataclass(frozen=True)
@@ -24,6 +66,7 @@ class DmcDesign:
         step: (4, n_p) step responses; G: (4, n_p, n_u); hessian: (4, n_u, n_u).
         approach: (n_p,) 1 - alpha^k, k = 1..n_p: the setpoint trajectory (4.4).
         limits: (4,) whole-command bounds per axis (Table 6.1).
+        tilt: the tilt model of the x and y axes (for `DmcConfig.tilt_limit`).
     """
 
     config: DmcConfig
@@ -34,20 +77,24 @@ class DmcDesign:
     hessian: np.ndarray
     approach: np.ndarray
     limits: np.ndarray
+    tilt: TiltModel
 
     @classmethod
     def build(cls, config: DmcConfig, feedback: StateFeedback) -> "DmcDesign":
         design = feedback.design
+        n_p, n_u, dt = config.prediction_horizon, config.control_horizon, config.sample_time
         axes = tuple(
-            AxisDmcModel.build(step_response(design.models[a], design.gains[a], config.sample_time,
-                                             config.prediction_horizon),
-                               config.control_horizon, config.move_suppression[a])
+            AxisDmcModel.build(step_response(design.models[a], design.gains[a], dt, n_p), n_u,
+                               config.move_suppression[a])
             for a in AXES)
+        tilt = [state_response(design.models[a], design.gains[a], dt, n_p, TILT_COMPONENT) for a in TILT_AXES]
+        tilt_model = TiltModel(free=np.array([f for f, _ in tilt]), step=np.array([h for _, h in tilt]),
+                               G=np.array([dynamic_matrix(h, n_u) for _, h in tilt]))
         return cls(config=config, feedback=feedback, axes=axes,
                    step=np.array([m.step for m in axes]), G=np.array([m.G for m in axes]),
                    hessian=np.array([m.hessian for m in axes]),
                    approach=1.0 - config.setpoint_filter ** np.arange(1, config.prediction_horizon + 1),
-                   limits=config.limits.per_axis)
+                   limits=config.limits.per_axis, tilt=tilt_model)
 
     @property
     def n_p(self) -> int:

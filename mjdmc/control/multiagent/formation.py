@@ -1,8 +1,22 @@
-"""Formation offsets (2.9)-(2.12) and preassigned altitudes.
+"""Formation offsets (2.9)-(2.12) and preassigned altitudes, or absolute goals.
 
 Each agent i gets an offset o_i (its slot relative to agent 1's slot).  The
 relative state from agent i to agent j used by consensus (4.3) is then
 (2.12):  x_r,ij = o_j - o_i  (the desired x_j - x_i).
+
+Our extension for swaps and goal assignments (`shape = "goals"`): each agent
+has an absolute goal g (x, y, z) [m] and flies to it with no consensus (the
+graph is then used only by avoidance with `neighbours = "graph"`).  Its
+desired position is a point at most `lead` [m] ahead of it on the straight
+line to its goal, x_d = x + (g - x) min(1, lead / |g - x|), and psi_d = 0:
+setting x_d = g at once would make the thesis' DMC (alpha = 0.6) cross 16 m
+at up to 6 m/s on the tilt limit, while a lead of 3 m cruises at about
+1.4 m/s with a tilt of about 0.11 rad and arrives about as early (measured
+on the linear plant: docs/avoidance.md).  Its slot offsets are
+the goals' x, y and its altitudes their z, so the formation error of the
+metrics (slots relative to the team's centre) is zero exactly when every
+agent is at its goal up to a common shift, which absolute goal tracking
+does not leave.
 """
 
 from __future__ import annotations
@@ -17,16 +31,29 @@ from mjdmc.errors import ConfigError
 @dataclass(frozen=True)
 class FormationConfig:
     """Formation slots: a ring of `radius` [m] (2.9)-(2.12) or explicit (N, 2) `offsets`
-    [m] relative to agent 1; agent i flies at altitude + (i - 1) altitude_step [m]."""
+    [m] relative to agent 1, agent i flying at altitude + (i - 1) altitude_step [m]; or ("goals")
+    absolute (N, 3) `goals` [m], no consensus, each approached with a desired position at most `lead`
+    [m] ahead."""
 
     shape: str = "ring"
     radius: float = 7.5
     altitude: float = 15.0
     altitude_step: float = 0.0
     offsets: tuple[tuple[float, float], ...] | None = None
+    goals: tuple[tuple[float, float, float], ...] | None = None
+    lead: float = 3.0
+
+    def __post_init__(self) -> None:
+        if not (np.isfinite(self.lead) and self.lead > 0):
+            raise ConfigError(f"formation.lead: expected a positive number of metres, got {self.lead}")
+
+    @property
+    def absolute(self) -> bool:
+        """Whether the agents fly to absolute goals (no consensus)."""
+        return self.shape == "goals"
 
     def slot_offsets(self, n_agents: int) -> np.ndarray:
-        """(N, 2) slot offsets o_i [m]."""
+        """(N, 2) slot offsets o_i [m] (with goals: the goals' x, y)."""
         if self.shape == "ring":
             return ring_offsets(n_agents, self.radius)
         if self.shape == "explicit":
@@ -34,11 +61,25 @@ class FormationConfig:
             if offsets.shape != (n_agents, 2):
                 raise ConfigError(f"formation.offsets: expected {n_agents} pairs [dx, dy], got shape {offsets.shape}")
             return offsets
-        raise ConfigError(f"formation.shape: expected 'ring' or 'explicit', got {self.shape!r}")
+        if self.shape == "goals":
+            return self.goal_positions(n_agents)[:, :2]
+        raise ConfigError(f"formation.shape: expected 'ring', 'explicit' or 'goals', got {self.shape!r}")
 
     def altitudes(self, n_agents: int) -> np.ndarray:
-        """(N,) preassigned altitudes z_d [m]."""
+        """(N,) preassigned altitudes z_d [m] (with goals: the goals' z)."""
+        if self.shape == "goals":
+            return self.goal_positions(n_agents)[:, 2]
         return altitudes(n_agents, self.altitude, self.altitude_step)
+
+    def goal_positions(self, n_agents: int) -> np.ndarray:
+        """(N, 3) absolute goals [m] of shape "goals" (each above the ground)."""
+        goals = np.asarray(self.goals if self.goals is not None else (), dtype=float)
+        if goals.shape != (n_agents, 3):
+            raise ConfigError(f"formation.goals: expected {n_agents} points [x, y, z], got shape {goals.shape}")
+        if not np.all(goals[:, 2] > 0):
+            raise ConfigError(f"formation.goals: expected every goal above the ground (z > 0), got z = "
+                              f"{goals[:, 2].min()}")
+        return goals
 
 
 def ring_offsets(n_agents: int, radius: float) -> np.ndarray:

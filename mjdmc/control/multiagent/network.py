@@ -4,11 +4,18 @@ Every control step each agent broadcasts a message (`Broadcasts`, one row
 per agent): its position [m], yaw [rad], time stamp [s] and, when the
 controller needs them, its information state (the "information_state"
 reading of (4.3)) and its predicted x, y, z trajectory over the horizon
-(for avoidance rules that use neighbours' predictions).  The `Network`
+(for avoidance rules that use neighbours' predictions; the DMC team sends
+its previous plan shifted to this step, `mjdmc.control.multiagent.team`).  The `Network`
 delivers to each agent the messages of its in-neighbours (a_ij = 1: agent i
 receives from agent j) as an `Inbox`.  A controller never holds the team's
 state arrays, so it cannot read another agent's state by accident.
-Range-based broadcast and communication faults belong here too.
+
+Range-based delivery (`Network.deliver_within`, for avoidance with
+`avoidance.neighbours = "range"`): every agent whose broadcast position lies
+within a sensing range of the receiver's, whatever the graph.  The
+distance test is an elementwise sum of squares per (receiver, sender) pair,
+so a receiver's inbox is the same whether it is computed alone or with the
+team.  Communication faults belong here too.
 """
 
 from __future__ import annotations
@@ -71,9 +78,26 @@ class Network:
         return local, self._sender[edge]
 
     def deliver(self, receivers: np.ndarray, sent: Broadcasts) -> Inbox:
-        """The inbox of the agents `receivers` (team indices)."""
+        """The inbox of the agents `receivers` (team indices): their in-neighbours' messages."""
         local, sender = self.edges(np.asarray(receivers))
-        return Inbox(receiver=local, sender=sender, position=sent.position[sender], yaw=sent.yaw[sender],
-                     stamp=np.full(len(sender), sent.stamp),
-                     information=None if sent.information is None else sent.information[sender],
-                     prediction=None if sent.prediction is None else sent.prediction[sender])
+        return _inbox(local, sender, sent)
+
+    @staticmethod
+    def deliver_within(receivers: np.ndarray, sent: Broadcasts, sensing_range: float) -> Inbox:
+        """The inbox of the agents `receivers` (team indices): the messages of every other agent whose
+        broadcast position is within `sensing_range` [m] of the receiver's (the graph plays no part)."""
+        receivers = np.asarray(receivers)
+        gap = sent.position[None, :, :] - sent.position[receivers][:, None, :]  # (A, N, 3)
+        squared = gap[:, :, 0] * gap[:, :, 0] + gap[:, :, 1] * gap[:, :, 1] + gap[:, :, 2] * gap[:, :, 2]
+        near = squared <= sensing_range * sensing_range
+        near[np.arange(len(receivers)), receivers] = False
+        local, sender = np.nonzero(near)  # row-major: by receiver, then sender
+        return _inbox(local, sender, sent)
+
+
+def _inbox(local: np.ndarray, sender: np.ndarray, sent: Broadcasts) -> Inbox:
+    """The messages of `sender` (E,) (team indices) to the receivers `local` (E,)."""
+    return Inbox(receiver=local, sender=sender, position=sent.position[sender], yaw=sent.yaw[sender],
+                 stamp=np.full(len(sender), sent.stamp),
+                 information=None if sent.information is None else sent.information[sender],
+                 prediction=None if sent.prediction is None else sent.prediction[sender])

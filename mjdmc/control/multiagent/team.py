@@ -5,14 +5,26 @@ Per control step, each agent i, from its own state and its inbox only
 
 1. desired position by consensus (4.3) over the received messages, in the
    reading of `DmcConfig.consensus` (`consensus`); z_d is preassigned; an
-   agent with no in-neighbour (a root) holds its start (x, y, psi);
+   agent with no in-neighbour (a root) holds its start (x, y, psi); with
+   absolute goals (`formation.shape = "goals"`, ours) no consensus: a point
+   at most `formation.lead` ahead on the line to the goal, psi_d = 0;
 2. per axis: correct the prediction with the measurement (4.14), build the
    setpoint trajectory (4.4) starting at the measured output and the error
    (4.5), the rate bounds (5.7)-(5.8) that keep u_f + u^- + du within the
-   limits; the avoidance rule's rows on the predicted outputs (5.4)-(5.5);
+   limits; the avoidance rule's rows on the predicted outputs (5.4)-(5.5)
+   and, with `control.tilt_limit`, the tilt rows (`mjdmc.control.dmc.problems`);
    optimise (5.9)/(5.10) (`mjdmc.control.optimization.kernel`); apply the
    first move (4.10), update the prediction (4.13) and shift it;
 3. output u = u_f + u_mpc per axis, u_f = -K s (4.1).
+
+What the rule knows of others (`avoidance.neighbours`): the consensus
+in-neighbours' messages ("graph", the thesis), or every agent within
+`avoidance.sensing_range` ("range", `Network.deliver_within`); consensus
+always uses the graph.  For a rule that wants predictions, each agent
+broadcasts its plan: its corrected free response (4.14) plus the effect of
+the later moves of its previous solution (du_2 .. du_nu, to be applied from
+now on), i.e. its previous plan shifted to this step, in the same time
+alignment as its own free response (t + delta .. t + n_p delta).
 
 Two engines, the same computation (`DmcConfig.engine`): "per_agent" steps
 each agent alone (a batch of one agent: its own inbox, its own problems);
@@ -40,11 +52,12 @@ from collections.abc import Callable
 import numpy as np
 
 from mjdmc.control.avoidance import AvoidanceConfig, AvoidanceRule, Knowledge, RuleContext, avoidance_rule
+from mjdmc.control.avoidance.rules import sampled_steps
 from mjdmc.control.dmc.config import DmcConfig
 from mjdmc.control.dmc.design import DmcDesign
 from mjdmc.control.dmc.prediction import FreeResponses
-from mjdmc.control.dmc.problems import COUPLED, ProblemGroup, move_problems
-from mjdmc.control.feedback.state_feedback import StateFeedback, design_feedback
+from mjdmc.control.dmc.problems import COUPLED, ProblemGroup, TiltRows, move_problems
+from mjdmc.control.feedback.state_feedback import StateFeedback, axis_states, design_feedback
 from mjdmc.control.multiagent.consensus import consensus_update, validate_adjacency
 from mjdmc.control.multiagent.formation import FormationConfig
 from mjdmc.control.multiagent.network import Broadcasts, Inbox, Network
@@ -53,6 +66,12 @@ from mjdmc.control.protocol import COUNTERS, StepTelemetry, register_controller
 from mjdmc.plant.quad import QuadParams
 from mjdmc.plant.state import AgentStates
 
+#: the tilt rows bound the predicted tilt at the horizon steps `sampled_steps(n_p, TILT_STEP_GROWTH)`
+#: (27 of 180: every step of the first 0.5 s, then at growing spacing; docs/avoidance.md)
+TILT_STEP_GROWTH = 0.2
+#: the tilt rows' scale: where a problem's rows conflict, the kernel's least uniform relaxation s relaxes
+#: them by s / 100 [rad] only (an avoidance row at the horizon's end by s [m])
+TILT_STIFFNESS = 100.0
 #: called with each group of constrained problems before it is solved, and the team indices of the
 #: agents being stepped (a hook for recording problems, e.g. `mjdmc bench`)
 ProblemHook = Callable[[ProblemGroup, np.ndarray], None]
@@ -63,7 +82,11 @@ class DmcTeam:
 
     def __init__(self, design: DmcDesign, network: Network, starts: np.ndarray, offsets: np.ndarray,
                  altitudes: np.ndarray, rule: AvoidanceRule | None = None,
-                 obstacle_centers: np.ndarray | None = None, obstacle_radii: np.ndarray | None = None):
+                 obstacle_centers: np.ndarray | None = None, obstacle_radii: np.ndarray | None = None,
+                 sensing_range: float | None = None, goals: np.ndarray | None = None, lead: float = 3.0):
+        """`sensing_range` [m]: the rule knows every agent within it (None: its in-neighbours);
+        `goals` (N, 3) [m]: absolute goals instead of consensus (None: consensus over the graph), each
+        approached with a desired position at most `lead` [m] ahead (`FormationConfig`)."""
         self.design = design
         self.config = config = design.config
         self.network = network
@@ -75,18 +98,29 @@ class DmcTeam:
         self.obstacle_centers = np.zeros((0, 3)) if obstacle_centers is None else np.asarray(obstacle_centers, float)
         self.obstacle_radii = np.zeros(0) if obstacle_radii is None else np.asarray(obstacle_radii, float)
         self.kernel = config.kernel
+        #: the tilt model at the steps the tilt rows bound (`TILT_STEP_GROWTH`)
+        self._tilt = design.tilt.at(sampled_steps(design.n_p, TILT_STEP_GROWTH))
         self.predictions = FreeResponses(design.step, self.start)
         self.u_mpc = design.feedback.output_gain * self.start
         #: information state (x, y, psi) of the "information_state" reading of (4.3)
         self.information = self.start[:, [0, 1, 3]].copy()
         self.desired = self.start.copy()
         self.desired[:, 2] = self.altitudes
+        self.sensing_range = sensing_range
+        self.goals = None if goals is None else np.asarray(goals, dtype=float)
+        self.lead = lead
         self._sends_prediction = rule is not None and rule.wants_predictions
+        #: the later moves du_2 .. du_nu of each agent's and axis' last solution (N, 4, n_u - 1)
+        self._planned = np.zeros((n, 4, design.n_u - 1))
+        #: our rules and the tilt rows pose their problems around the shifted previous plan (the thesis'
+        #: cases without tilt rows keep posing them around du = 0, as before)
+        self._around_plan = config.tilt_limit is not None or self._sends_prediction
         self._slots: dict[tuple[int, int], ProblemSlot] = {}
         self.problem_hook: ProblemHook | None = None
         self._solve_time = np.zeros((n, 4))
         self._active = np.zeros((n, 3), dtype=bool)
-        self._counters = {name: np.zeros(n, dtype=int) for name in COUNTERS}
+        # "deadlocks" only once the rule reports some (None in the metrics for rules that detect none)
+        self._counters = {name: np.zeros(n, dtype=int) for name in COUNTERS if name != "deadlocks"}
 
     # -- the TeamController interface ---------------------------------------------------
     def compute(self, time_now: float, states: AgentStates) -> np.ndarray:
@@ -112,9 +146,20 @@ class DmcTeam:
     def broadcasts(self, time_now: float, states: AgentStates) -> Broadcasts:
         """What every agent sends at the start of this step (before any agent steps)."""
         information = self.information.copy() if self.config.consensus == "information_state" else None
-        prediction = self.predictions.values[:, :3, 1:].copy() if self._sends_prediction else None
+        prediction = self._plans(states.position) if self._sends_prediction else None
         return Broadcasts(position=states.position.copy(), yaw=states.euler[:, 2].copy(), stamp=time_now,
                           information=information, prediction=prediction)
+
+    def _plans(self, position: np.ndarray) -> np.ndarray:
+        """(N, 3, n_p) every agent's plan: its free response of x, y, z corrected with the measured
+        `position` (N, 3) as (4.14) corrects it, plus G's first n_u - 1 columns times its planned later
+        moves (elementwise, so an agent's plan is the same computed alone or with the team)."""
+        values = self.predictions.values
+        plan = values[:, :3, 1:] + (position - values[:, :3, 0])[:, :, None]
+        G = self.design.G
+        for q in range(self._planned.shape[2]):
+            plan = plan + G[None, :3, :, q] * self._planned[:, :3, q, None]
+        return plan
 
     def _step(self, agents: np.ndarray, time_now: float, own: AgentStates, sent: Broadcasts) -> np.ndarray:
         tic = time.perf_counter()
@@ -130,9 +175,23 @@ class DmcTeam:
         upper = design.limits - self.u_mpc[agents] - u_f
         rows = None
         if self.rule is not None:
-            rows = self.rule.rows(Knowledge(agents, time_now, own.position, own.velocity, free[:, :3], inbox,
-                                            self.obstacle_centers, self.obstacle_radii))
-        groups = move_problems(design.G, design.hessian, error, free, lower, upper, rows)
+            sensed = inbox if self.sensing_range is None else self.network.deliver_within(agents, sent,
+                                                                                          self.sensing_range)
+            plan = None if sent.prediction is None else sent.prediction[agents]
+            rows = self.rule.rows(Knowledge(agents, time_now, own.position, own.velocity, free[:, :3], sensed,
+                                            self.obstacle_centers, self.obstacle_radii, plan))
+            if rows.deadlocks is not None:
+                np.add.at(self._counters.setdefault("deadlocks", np.zeros(self.n, dtype=int)), agents,
+                          rows.deadlocks)
+        tilt = None
+        if self.config.tilt_limit is not None:
+            s = axis_states(own)
+            tilt = TiltRows(self._tilt.G, self._tilt.free_response((s["x"], s["y"]), self.u_mpc[agents, :2]),
+                            self.config.tilt_limit, TILT_STIFFNESS)
+        planned = None
+        if self._around_plan:
+            planned = np.concatenate([self._planned[agents], np.zeros((len(agents), 4, 1))], axis=2)
+        groups = move_problems(design.G, design.hessian, error, free, lower, upper, rows, tilt, planned)
         A = len(agents)
         moves = np.zeros((A, 4))
         own_time = np.zeros((A, 4))
@@ -142,8 +201,9 @@ class DmcTeam:
             if self.problem_hook is not None and group.batch.rows is not None:
                 self.problem_hook(group, agents)
             solution = solve_moves(group.batch, _Slots(self, agents[group.agent], group.slot), self.kernel)
-            a, k, first = group.first_moves(solution.moves)
-            moves[a, k] = first
+            a, k, planned = group.axis_moves(solution.moves)
+            moves[a, k] = planned[:, 0]
+            self._planned[agents[a], k] = planned[:, 1:]
             team_index = agents[group.agent]
             for name, values in (("softened", solution.count("softened")), ("inexact", solution.count("inexact")),
                                  ("qp_calls", solution.qp_calls), ("newton_iterations", solution.newton_iterations)):
@@ -174,6 +234,12 @@ class DmcTeam:
         """(A, 4) desired (x, y, z, psi) by consensus (4.3); roots hold their start."""
         cfg = self.config
         desired = np.empty((len(agents), 4))
+        if self.goals is not None:  # a point at most `lead` ahead on the line to the goal
+            gap = self.goals[agents] - own.position
+            distance = np.sqrt(gap[:, 0] * gap[:, 0] + gap[:, 1] * gap[:, 1] + gap[:, 2] * gap[:, 2])
+            scale = np.minimum(1.0, self.lead / np.maximum(distance, 1e-12))
+            desired[:, :3], desired[:, 3] = own.position + gap * scale[:, None], 0.0
+            return desired
         desired[:, 2] = self.altitudes[agents]
         receiver = inbox.receiver
         relative = np.zeros((len(receiver), 3))
@@ -221,7 +287,8 @@ def build_team(starts: np.ndarray, adjacency, formation: FormationConfig, config
     """One DMC agent per start pose (x, y, z, psi), wired by `adjacency` (a_ij = 1: i receives from j).
 
     With avoidance, each agent applies the rule `avoidance.method` to what it knows: its
-    in-neighbours' messages (Cases 1-3) and the static obstacles, which every agent knows (Case 4)."""
+    in-neighbours' messages (Cases 1-3; with `avoidance.neighbours = "range"` every agent within
+    `avoidance.sensing_range`) and the static obstacles, which every agent knows (Case 4)."""
     starts = np.asarray(starts, dtype=float)
     n = len(starts)
     adjacency = validate_adjacency(adjacency, n)
@@ -234,7 +301,8 @@ def build_team(starts: np.ndarray, adjacency, formation: FormationConfig, config
         rule = avoidance_rule(avoidance.method).factory(
             avoidance, RuleContext(n, config.prediction_horizon, config.sample_time, centers, radii))
     return DmcTeam(design, Network(adjacency), starts, formation.slot_offsets(n), formation.altitudes(n), rule,
-                   centers, radii)
+                   centers, radii, sensing_range=avoidance.sensing_range if avoidance.neighbours == "range" else None,
+                   goals=formation.goal_positions(n) if formation.absolute else None, lead=formation.lead)
 
 
 @register_controller("dmc")

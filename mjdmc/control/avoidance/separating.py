@@ -1,0 +1,242 @@
+"""The separating rule (ours, `[avoidance] method = "separating"`): one plane per pair and horizon step.
+
+Every agent broadcasts its plan (`Inbox.prediction`: its previous plan
+shifted to this step, `mjdmc.control.multiagent.team`).  Agent i, with plan
+P_i, for every agent j it knows of within `avoidance.sensing_range` and
+every constrained horizon step k, keeps its predicted position on its side
+of the plane through the midpoint of the two plans,
+
+    n_k . y_hat_i(k) >= n_k . m_k + b_k,   n_k = (P_i(k) - P_j(k)) / |P_i(k) - P_j(k)|,
+                                           m_k = (P_i(k) + P_j(k)) / 2,
+
+and j, from the same two plans, the mirror row (-n_k, the same m_k and b_k):
+if both hold, |y_hat_i(k) - y_hat_j(k)| >= 2 b_k >= 2 r_s (the Buffered
+Voronoi Cell of Zhou et al. 2017, here at every step of the horizon and
+between the previous plans instead of the positions, as the DMPC of Luis et
+al. 2020 compares predicted trajectories).  The constrained steps are the
+whole horizon (`params.steps` = 0; or the first K steps), sampled at
+growing spacing (`sampled_steps(K, params.step_growth)`: 27 of 180 steps),
+and, on demand as in Luis et al. 2020, only for pairs whose plans come
+within 2 (r_s + margin) + `params.conflict` of each other somewhere.
+
+The buffer splits the margin (`params.margin`, above r_s) so that the two
+plans satisfy their rows where they can, above a floor that tightens along
+the horizon (constraint tightening, as in robust MPC):
+
+    b_k = max(r_s + f_k, min(r_s + margin, n_k . (P_i(k) - m_k))),   f_k = min(margin / 2, t (k - 1)),
+
+t = `params.tightening` (1 mm per step): the shifted previous plan keeps
+its rows wherever it lies in the margin, and where it lies on the floor the
+one-step prediction error (up to t per agent) is what the floor gives back
+from step k + 1 to step k, so the next positions keep r_s despite it and the
+DMC's systematic prediction errors (its step responses end at 95 % of their
+final value at n_p) do not wear the pair down to 2 r_s.  Where the plans
+are closer than that, the DMC's kernel softens the rows (the least uniform
+relaxation, counted in `qp_failures`), never drops them; each row is scaled
+by `params.stiffness`^(1 - f_k / margin) (100 at the first step, 10 from the
+51st on), so that such a relaxation s moves the next positions by s / 100
+[m] and the far steps, where packed plans conflict, by s / 10 (an exact
+penalty weighted towards the present).  For every sphere
+obstacle (centre c, radius R) whose surface is within the sensing range of
+the agent and comes within r_s + margin + conflict of its plan: n_k .
+y_hat_i(k) >= n_k . c + R + b_k with n_k the direction from c to P_i(k),
+the tangent plane at the point of the sphere closest to the plan, b_k by
+the same rule from the plan's clearance.  Every row is linear in the
+stacked moves (du_x, du_y, du_z): one problem of 3 n_u variables per agent.
+
+Deadlocks.  A pair whose agents are within 2 (r_s + margin) + `deadlock_band`
+of each other and whose plans both move less than `deadlock_speed` over
+their first second for `deadlock_time` seconds is deadlocked; its planes
+are then turned about the world's z axis by `deadlock_angle` for
+`deadlock_hold` seconds (n_k -> Rz(angle) n_k for i, and -n_k -> Rz(angle)(-n_k)
+for j: the same plane, so the pair stays separated; both agents pass on
+their right), or by less where the plans are too close for that angle to
+keep them at least r_s from the turned plane.  Both agents of a pair decide it from the same data
+(their positions and plans), so they turn together; each deadlock is
+counted once (by the agent with the lower index).  The rule assumes
+formation slots more than that distance apart (two agents parked at close
+slots would look deadlocked).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from mjdmc.control.avoidance.rules import Knowledge, OutputRows, RuleContext, register_avoidance_rule, sampled_steps
+from mjdmc.errors import ConfigError
+
+#: the rule's parameters (`[avoidance.params]`) and their defaults (docs/avoidance.md)
+DEFAULTS = {"steps": 0, "step_growth": 0.2, "margin": 0.1, "tightening": 0.001, "conflict": 2.0, "stiffness": 100.0,
+            "deadlock_time": 2.0, "deadlock_speed": 0.2, "deadlock_band": 0.3, "deadlock_angle": 25.0,
+            "deadlock_hold": 8.0}
+
+
+def check_separating(config, n_agents: int) -> None:
+    """One-line `ConfigError` naming `avoidance.params.<key>` for a parameter the rule cannot use."""
+    params = config.params
+    unknown = sorted(set(params) - set(DEFAULTS))
+    if unknown:
+        raise ConfigError(f"avoidance.params.{unknown[0]}: unknown key (expected one of {sorted(DEFAULTS)})")
+    for key, value in params.items():
+        number = isinstance(value, (int, float)) and not isinstance(value, bool) and np.isfinite(value)
+        if key == "steps":
+            if not (isinstance(value, int) and not isinstance(value, bool) and value >= 0):
+                raise ConfigError(f"avoidance.params.steps: expected an integer >= 0 (0: the whole horizon), "
+                                  f"got {value!r}")
+        elif key == "stiffness":
+            if not (number and value >= 1):
+                raise ConfigError(f"avoidance.params.stiffness: expected a number >= 1, got {value!r}")
+        elif key == "deadlock_angle":
+            if not (number and 0 <= value < 90):
+                raise ConfigError(f"avoidance.params.deadlock_angle: expected degrees in [0, 90), got {value!r}")
+        elif not (number and value >= 0):
+            raise ConfigError(f"avoidance.params.{key}: expected a number >= 0, got {value!r}")
+
+
+def _buffer(along: np.ndarray, r_s: float, margin: float, floor: np.ndarray) -> np.ndarray:
+    """b = max(r_s + floor(k), min(r_s + margin, along)): the plan's own clearance `along` (E, K) [m]
+    where it lies in the margin (so the shifted previous plan stays feasible), never below the
+    tightened floor r_s + floor(k) (K,)."""
+    return np.maximum(r_s + floor, np.minimum(r_s + margin, along))
+
+
+class Separating:
+    """Planes between the agents' plans and tangent planes to the obstacles, at the sampled horizon steps."""
+
+    wants_predictions = True
+
+    def __init__(self, config, context: RuleContext):
+        p = {**DEFAULTS, **config.params}
+        self.r_s, self.range = config.safety_radius, config.sensing_range
+        self.margin, self.conflict = float(p["margin"]), float(p["conflict"])
+        window = int(p["steps"]) or context.horizon
+        self.steps = sampled_steps(min(window, context.horizon), float(p["step_growth"]))  # 1-based
+        # the floor tightens by `tightening` per step up to half the margin (constraint tightening: what one
+        # step's prediction error takes from the shifted plan, the next step's floor gives back)
+        self.floor = np.minimum(0.5 * self.margin, float(p["tightening"]) * (self.steps - 1))
+        # each row scaled by stiffness^(1 - floor / margin) (100 at the first step, 10 from the 51st on):
+        # where rows conflict, the kernel's least uniform relaxation s relaxes the next positions by s / 100
+        # [m] and the far steps by s / 10
+        self.stiffness = float(p["stiffness"]) ** (1.0 - self.floor / max(self.margin, 1e-12))
+        self.dt = context.sample_time
+        self.deadlock_time, self.deadlock_hold = float(p["deadlock_time"]), float(p["deadlock_hold"])
+        self.close = 2 * (self.r_s + self.margin) + float(p["deadlock_band"])
+        # the plans' motion over their first second (the sampled steps up to 1 s) tells a deadlock
+        self.probe = int(np.flatnonzero(self.steps * self.dt <= 1.0 + 1e-9)[-1])
+        self.slow = float(p["deadlock_speed"]) * max(self.steps[self.probe] - 1, 1) * self.dt  # [m]
+        self.angle = np.radians(float(p["deadlock_angle"]))
+        n = context.n_agents
+        self.stuck = np.zeros((n, n))  # [s] how long pair (i, j) has looked deadlocked (kept by i)
+        self.turned = np.zeros((n, n))  # [s] how long pair (i, j)'s planes stay turned (kept by i)
+
+    def rows(self, knowledge: Knowledge) -> OutputRows:
+        plan = knowledge.prediction if knowledge.plan is None else knowledge.plan
+        own = plan[:, :, self.steps - 1]
+        pairs, deadlocks = self._pair_rows(knowledge, own)
+        rows = OutputRows.concatenate([pairs, self._obstacle_rows(knowledge, own)])
+        return OutputRows(rows.agent, rows.weights, rows.first, rows.last, rows.lower, rows.upper, deadlocks)
+
+    def _pair_rows(self, knowledge: Knowledge, own: np.ndarray) -> tuple[OutputRows, np.ndarray]:
+        """The planes of every (agent, sender) message within range, and the deadlocks detected."""
+        inbox, agents, steps = knowledge.inbox, knowledge.agents, self.steps
+        K = len(steps)
+        gap_now = knowledge.position[inbox.receiver] - inbox.position
+        distance = np.sqrt(gap_now[:, 0] ** 2 + gap_now[:, 1] ** 2 + gap_now[:, 2] ** 2)
+        near = distance <= self.range
+        e = np.flatnonzero(near)
+        receiver, sender = inbox.receiver[e], inbox.sender[e]
+        i = agents[receiver]
+        mine, theirs = own[receiver], inbox.prediction[e][:, :, steps - 1]  # (E, 3, K)
+        deadlocks = self._update_deadlocks(knowledge.agents, receiver, sender, distance[e], mine, theirs)
+        gap = mine - theirs
+        length = np.sqrt(np.sum(gap * gap, axis=1))  # (E, K)
+        # on demand (Luis et al. 2020): only pairs whose plans come within the conflict distance
+        conflict = np.flatnonzero(length.min(axis=1) <= 2 * (self.r_s + self.margin) + self.conflict)
+        e, receiver, sender, i = e[conflict], receiver[conflict], sender[conflict], i[conflict]
+        mine, theirs, gap, length = mine[conflict], theirs[conflict], gap[conflict], length[conflict]
+        fallback = _fallback_direction(gap_now[e], i, sender)  # where the two plans meet
+        normal = np.where(length[:, None] > 0, gap / np.where(length > 0, length, 1.0)[:, None],
+                          fallback[:, :, None])
+        turned = np.flatnonzero(self.turned[i, sender] > 0)
+        if len(turned):
+            normal[turned] = self._turn(normal[turned], length[turned])
+        midpoint = 0.5 * (mine + theirs)
+        along = 0.5 * np.sum(normal * gap, axis=1)  # n . (P_i - m)
+        bound = np.sum(normal * midpoint, axis=1) + _buffer(along, self.r_s, self.margin, self.floor)
+        E = len(e)
+        weights = (normal * self.stiffness).transpose(0, 2, 1).reshape(E * K, 3)
+        step = np.tile(steps, E)
+        rows = OutputRows(np.repeat(receiver, K), weights, step, step, (bound * self.stiffness).reshape(-1),
+                          np.full(E * K, np.inf))
+        return rows, deadlocks
+
+    def _turn(self, normal: np.ndarray, length: np.ndarray) -> np.ndarray:
+        """The normals (E, 3, K) of deadlocked pairs whose plans are `length` (E, K) [m] apart, turned
+        about z by the largest angle up to `deadlock_angle` that keeps both plans on their sides with
+        at least r_s: n' . (P_i - m) = |P_i - P_j| / 2 (n_z^2 + (1 - n_z^2) cos angle) >= r_s."""
+        vertical = normal[:, 2] ** 2
+        horizontal = np.maximum(1.0 - vertical, 1e-12)
+        need = (2 * self.r_s / np.maximum(length, 1e-12) - vertical) / horizontal  # the smallest cos allowed
+        cos = np.maximum(np.cos(self.angle), np.minimum(need, 1.0))
+        return _rotate_about_z(normal, cos, np.sqrt(np.maximum(1.0 - cos * cos, 0.0)))
+
+    def _update_deadlocks(self, agents: np.ndarray, rows: np.ndarray, j: np.ndarray, distance: np.ndarray,
+                          mine: np.ndarray, theirs: np.ndarray) -> np.ndarray:
+        """Advance the deadlock clocks of the E pairs (agents[rows], j) within range, their distance (E,)
+        [m] and plans (E, 3, K); returns (A,) the new deadlocks per agent."""
+        i = agents[rows]
+        k = self.probe
+        moved_i = np.sqrt(np.sum((mine[:, :, k] - mine[:, :, 0]) ** 2, axis=1))
+        moved_j = np.sqrt(np.sum((theirs[:, :, k] - theirs[:, :, 0]) ** 2, axis=1))
+        stuck = (distance <= self.close) & (moved_i <= self.slow) & (moved_j <= self.slow)
+        clock = np.zeros((len(agents), self.stuck.shape[1]))  # pairs out of range or not stuck restart at 0
+        clock[rows, j] = np.where(stuck, self.stuck[i, j] + self.dt, 0.0)
+        self.turned[agents] = np.maximum(self.turned[agents] - self.dt, 0.0)
+        start = (clock[rows, j] >= self.deadlock_time - 1e-9) & (self.turned[i, j] == 0)
+        self.turned[i[start], j[start]] = self.deadlock_hold
+        clock[rows[start], j[start]] = 0.0
+        self.stuck[agents] = clock
+        counted = np.zeros(len(agents), dtype=int)
+        np.add.at(counted, rows[start & (i < j)], 1)
+        return counted
+
+    def _obstacle_rows(self, knowledge: Knowledge, own: np.ndarray) -> OutputRows:
+        """Tangent planes to every sphere whose surface is within range, at the point nearest the plan."""
+        centers, radii = knowledge.obstacle_centers, knowledge.obstacle_radii
+        if not len(radii):
+            return OutputRows.none()
+        steps = self.steps
+        clearance = np.sqrt(np.sum((knowledge.position[:, None] - centers[None]) ** 2, axis=2)) - radii  # (A, M)
+        agent, obstacle = np.nonzero(clearance <= self.range)
+        gap = own[agent] - centers[obstacle][:, :, None]  # (F, 3, K)
+        length = np.sqrt(np.sum(gap * gap, axis=1))
+        near = np.flatnonzero((length - radii[obstacle][:, None]).min(axis=1)
+                              <= self.r_s + self.margin + self.conflict)  # on demand, as for pairs
+        agent, obstacle, gap, length = agent[near], obstacle[near], gap[near], length[near]
+        up = np.array([0.0, 0.0, 1.0])
+        normal = np.where(length[:, None] > 0, gap / np.where(length > 0, length, 1.0)[:, None], up[None, :, None])
+        surface = np.sum(normal * centers[obstacle][:, :, None], axis=1) + radii[obstacle][:, None]
+        bound = surface + _buffer(length - radii[obstacle][:, None], self.r_s, self.margin, self.floor)
+        F = len(agent)
+        K = len(steps)
+        step = np.tile(steps, F)
+        return OutputRows(np.repeat(agent, K), (normal * self.stiffness).transpose(0, 2, 1).reshape(F * K, 3), step,
+                          step, (bound * self.stiffness).reshape(-1), np.full(F * K, np.inf))
+
+
+def _rotate_about_z(normal: np.ndarray, cos: np.ndarray, sin: np.ndarray) -> np.ndarray:
+    """(E, 3, K) normals turned about the world's z axis by the angles of cos, sin (E, K)."""
+    x, y = normal[:, 0], normal[:, 1]
+    return np.stack([cos * x - sin * y, sin * x + cos * y, normal[:, 2]], axis=1)
+
+
+def _fallback_direction(gap_now: np.ndarray, i: np.ndarray, j: np.ndarray) -> np.ndarray:
+    """(E, 3) unit normals for plans that meet: from j's position to i's, or +-x by index when they
+    coincide too (i's normal is minus j's, as the pair's planes need)."""
+    length = np.sqrt(np.sum(gap_now * gap_now, axis=1))
+    by_index = np.zeros_like(gap_now)
+    by_index[:, 0] = np.where(i < j, 1.0, -1.0)
+    return np.where(length[:, None] > 0, gap_now / np.where(length > 0, length, 1.0)[:, None], by_index)
+
+
+register_avoidance_rule("separating", Separating, validate=check_separating)
