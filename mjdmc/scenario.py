@@ -16,7 +16,12 @@ in one line (`ConfigError`).  Schema (defaults are Table 6.1's):
                   barrier_weight = 1.0, torque_limit = 12.0, thrust_limit = 20.0,
                   solver = "proxqp", input_constraint = "barrier" | "hard",
                   consensus = "euler_step" | "normalised" | "information_state",
-                  engine = "batched" | "per_agent" (same results; see mjdmc.control.batched)
+                  engine = "batched" | "per_agent" (identical results; mjdmc.control.multiagent.team),
+                  readings of the thesis' open passages (mjdmc.control.dmc.config.READINGS,
+                  docs/readings.md): move_suppression_form = "diagonal" | "identity" |
+                  "diagonal_added", step_response = "input" | "normalised",
+                  rate_bounds = "command" | "mpc" | "mixed_units",
+                  setpoint_start = "measured" | "previous", correction = "current" | "printed"
     [formation]   shape = "ring" | "explicit", radius = 7.5, altitude = 15.0,
                   altitude_step = 0.0, offsets = [[dx, dy], ...] (explicit)
     [topology]    adjacency = N x N of 0/1 (a_ij = 1: i receives from j), required
@@ -24,7 +29,8 @@ in one line (`ConfigError`).  Schema (defaults are Table 6.1's):
                   alias of "none", "case1" .. "case4"), safety_radius = 0.75, distance = r_a,
                   directions = [...] (Case 2), evasion = [...] (Case 3),
                   rule = "shape" | "side" (Cases 2, 4), evasion_floor = z [m] (Cases 1, 3; variants
-                  only), params = {...} (a registered rule's own parameters)
+                  only), ground_row = false | true (Case 1: with z_max (5.12), the complementary
+                  z_min = 0 that (5.14) has), params = {...} (a registered rule's own parameters)
     [[agents]]    start = [x, y, z, psi]      (at least one)
     [[obstacles]] center = [x, y, z], radius = r
 
@@ -82,12 +88,15 @@ SCHEMA: dict[str, Any] = {
     "control": {"sample_time": NUMBER, "prediction_horizon": INTEGER, "control_horizon": INTEGER,
                 "move_suppression": "lambda", "setpoint_filter": NUMBER, "barrier_weight": NUMBER,
                 "torque_limit": NUMBER, "thrust_limit": NUMBER, "solver": STRING,
-                "input_constraint": STRING, "consensus": STRING, "engine": STRING},
+                "input_constraint": STRING, "consensus": STRING, "engine": STRING,
+                "move_suppression_form": STRING, "step_response": STRING, "rate_bounds": STRING,
+                "setpoint_start": STRING, "correction": STRING},
     "formation": {"shape": STRING, "radius": NUMBER, "altitude": NUMBER, "altitude_step": NUMBER,
                   "offsets": "pairs"},
     "topology": {"adjacency": "matrix"},
-    "avoidance": {"method": STRING, "case": INTEGER, "params": "table", "safety_radius": NUMBER, "distance": NUMBER, "directions": "strings",
-                  "evasion": "integers", "rule": STRING, "evasion_floor": NUMBER},
+    "avoidance": {"method": STRING, "case": INTEGER, "params": "table", "safety_radius": NUMBER,
+                  "distance": NUMBER, "directions": "strings", "evasion": "integers", "rule": STRING,
+                  "evasion_floor": NUMBER, "ground_row": "boolean"},
     "agents": [{"start": "vector4"}],
     "obstacles": [{"center": "vector3", "radius": NUMBER}],
 }
@@ -205,6 +214,8 @@ def _check(path: str, kind: str, value) -> None:
         if not isinstance(value, list) or not all(isinstance(r, list) and all(_is_number(v) for v in r)
                                                   for r in value):
             fail("a list of rows of 0/1")
+    elif kind == "boolean" and not isinstance(value, bool):
+        fail("true or false")
     elif kind == "table" and not isinstance(value, dict):
         fail("a table")
     elif kind == "strings" and not (isinstance(value, list) and all(isinstance(v, str) for v in value)):

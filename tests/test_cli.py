@@ -19,3 +19,12 @@ def test_headless_import_is_quiet():
     proc = subprocess.run([sys.executable, "-c", "import mjdmc.plant.scene, mjdmc.apps.cli, mjdmc.run"],
                           env=env, capture_output=True, text=True, check=True)
     assert proc.stderr == "" and proc.stdout == ""
+
+
+def test_list_names_what_a_scenario_can_name(capsys):
+    assert main(["list"]) == 0
+    out = capsys.readouterr().out
+    assert "thesis/case2 " in out and "thesis/case4_baseline" in out
+    assert "case2" in out.split("avoidance.method:")[1].splitlines()[0]
+    assert "dmc" in out.split("controller:")[1].splitlines()[0]
+    assert "nonlinear" in out.split("plant:")[1]

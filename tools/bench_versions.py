@@ -4,7 +4,7 @@
         [--scenes crowded spread] [--timestep 0.004166666666666667] [--duration 10] [--repeats 5]
 
 Each measurement is one subprocess with PYTHONPATH set to the checkout, flying
-`mjdmc.apps.bench_scene.ring_scenario(N, timestep, duration, scene)` through
+`ring_scenario(N, timestep, duration, scene)` (`mjdmc.apps.bench_scene`) through
 `mjdmc.run.simulate` and printing its loop wall time; the two checkouts take
 turns, so machine load affects both alike.  Prints, per scene and N, the
 median wall times, real-time factors and the ratio new / old.
@@ -20,8 +20,11 @@ import subprocess
 import sys
 
 PROBE = """
-import json, sys
-from mjdmc.apps.bench_scene import ring_scenario
+import json, os, sys
+if os.path.isdir(os.path.join(os.environ["PYTHONPATH"], "mjdmc", "apps")):
+    from mjdmc.apps.bench_scene import ring_scenario
+else:  # checkouts before the apps folder
+    from mjdmc.bench_scene import ring_scenario
 from mjdmc.run import simulate
 n, timestep, duration, scene = int(sys.argv[1]), float(sys.argv[2]), float(sys.argv[3]), sys.argv[4]
 m = simulate(ring_scenario(n, timestep, duration, scene)).metrics

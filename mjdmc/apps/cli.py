@@ -106,6 +106,7 @@ def _parser() -> argparse.ArgumentParser:
     bench.add_argument("--json", type=_path, default=Path("out") / "bench.json", help="results file")
     bench.add_argument("--markdown", type=_path, metavar="BENCHMARKS.md",
                        help="write the table between the bench markers of this file")
+    sub.add_parser("list", help="the shipped scenarios, the avoidance rules, controllers and plants one can name")
     return parser
 
 
@@ -122,6 +123,8 @@ def main(argv: list[str] | None = None) -> int:
             return _reproduce(args)
         if args.command == "bench":
             return _bench(args, argv)
+        if args.command == "list":
+            return _list()
     except ConfigError as err:
         print(f"mjdmc: error: {_one_line(err)}", file=sys.stderr)
         return 2
@@ -190,6 +193,23 @@ def _run(args) -> int:
         print(f"wrote {out}/metrics.json, {out}/timeseries.npz, {out}/scenario.json"
               + (", figures *.png" if args.plots else "")
               + (f" and {args.rerun} (open with: {_rerun_viewer()} {args.rerun})" if args.rerun else ""))
+    return 0
+
+
+def _list() -> int:
+    """`mjdmc list`: what a scenario can name."""
+    from mjdmc.control.avoidance import avoidance_rule_names
+    from mjdmc.control.protocol import controller_names
+    from mjdmc.resources import scenarios_dir
+    from mjdmc.scenario import load_scenario  # noqa: F401  (registers the built-in controller)
+    from mjdmc.sim.plant import PLANTS
+
+    root = scenarios_dir()
+    names = sorted(str(p.relative_to(root).with_suffix("")) for p in root.rglob("*.toml"))
+    print("scenarios (mjdmc run NAME):  " + "  ".join(names))
+    print("avoidance.method:  none  " + "  ".join(avoidance_rule_names()))
+    print("controller:  " + "  ".join(controller_names()))
+    print("plant:  " + "  ".join(PLANTS))
     return 0
 
 

@@ -28,12 +28,14 @@ from __future__ import annotations
 import json
 import shutil
 import time
+import tomllib
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
+from importlib import resources
 from pathlib import Path
 
-from mjdmc.errors import ConfigError, MjdmcError
 from mjdmc.apps.output import atomic_output_dir
+from mjdmc.errors import ConfigError, MjdmcError
 from mjdmc.resources import scenarios_dir
 from mjdmc.sim.plant import PLANTS
 
@@ -67,30 +69,15 @@ class ThesisValues:
     note: str = ""
 
 
-THESIS = {
-    "baseline": ThesisValues(min_pair_m=0.0573, safe=False,
-                             note="no avoidance: Q23 0.0573 m and Q14 0.6462 m between 3 and 6 s"),
-    "case1": ThesisValues(110.95, (22.4, 22.9, 12.0, 15.1), max_roll=0.1806, max_pitch=0.1401, safe=True,
-                          note="no violation"),
-    "case2": ThesisValues(107.95, (22.2, 23.2, 12.9, 15.2), 1.6, max_roll=0.1794, max_pitch=0.1806, safe=True,
-                          note="closest Q13 1.6 m (1.769 m in §6.2.1)"),
-    "case2_lambda_z_1.1": ThesisValues(109.90, (23.0, 23.1, 16.6, 15.5), 1.873, safe=True, note="closest 1.873 m"),
-    "case2_alpha_0": ThesisValues(107.55, (22.8, 23.2, 13.4, 15.6)),
-    "case2_alpha_0.9": ThesisValues(119.85, (23.0, 23.5, 13.3, 15.5)),
-    "case2_5agents_a": ThesisValues(161.50, (21.1, 20.9, 12.8, 16.3), safe=True, note="successful (graph ours)"),
-    "case2_5agents_b": ThesisValues(182.20, (23.4, 21.9, 12.2, 16.3), safe=False,
-                                    note="unsuccessful: collisions (graph ours)"),
-    "case2_far": ThesisValues(124.15, (22.0, 22.6, 13.4, 15.2), note="starts ours"),
-    "case2_close": ThesisValues(109.45, (22.5, 23.2, 12.9, 15.2), note="starts ours"),
-    "case2_strongly_connected": ThesisValues(87.00, (21.7, 22.2, 13.4, 15.9)),
-    "case2_spanning_tree": ThesisValues(173.15, (20.9, 21.3, 11.8, 13.5)),
-    "case2_3d_formation": ThesisValues(110.95, (22.2, 21.3, 12.9, 15.2), safe=True, note="no collision"),
-    "case3": ThesisValues(103.25, (108.4, 107.8, 183.5, 102.0), max_roll=0.1755, max_pitch=0.1309, safe=True,
-                          note="no violation"),
-    "case4_baseline": ThesisValues(safe=False, note="no avoidance: agents enter the obstacles between 1 and 13 s"),
-    "case4": ThesisValues(min_obstacle_m=1.605, max_roll=0.1870, max_pitch=0.1353, safe=True,
-                          note="closest 1.605 m to an obstacle at 3.7 s"),
-}
+def _reference() -> dict:
+    """The thesis' reported values and the cause wordings (`mjdmc/apps/thesis_reference.toml`)."""
+    return tomllib.loads((resources.files("mjdmc.apps") / "thesis_reference.toml").read_text(encoding="utf-8"))
+
+
+_REFERENCE = _reference()
+THESIS = {name: ThesisValues(**{k: (tuple(v) if k == "solve_ms" else v) for k, v in values.items()})
+          for name, values in _REFERENCE["studies"].items()}
+
 
 def scenario_files(only: list[str] | None = None) -> list[Path]:
     """The thesis scenario files (all, or those named in `only`)."""
@@ -386,18 +373,7 @@ def _three_plants_table(results: dict[str, dict[str, dict]], plants: list[str]) 
 
 
 #: what a difference between MuJoCo and the thesis rests on, by what the thesis' models do (`attribution`)
-CAUSES = {
-    "physics": "physics (the thesis' own models reproduce the thesis, MuJoCo does not)",
-    "controller": "the controller as we read it, not the physics (the thesis' own models, linear and "
-                  "nonlinear, show the same)",
-    "nonlinearity": "the large-angle terms of (3.26), which the rigid body shares (the linear model reproduces "
-                    "the thesis, the nonlinear one does not): the controller takes the model out of the "
-                    "small-angle range where (3.27)–(3.30) hold",
-    "unclear": "not isolated (the nonlinear model reproduces the thesis, the linear one does not)",
-    "sensitive": "no robust difference (a MuJoCo run with jittered starts reproduces the thesis: the outcome is "
-                 "sensitive)",
-    "untested": "not isolated (the thesis' models were not flown: `--plants`)",
-}
+CAUSES = dict(_REFERENCE["causes"])
 
 
 def _models(by_plant: dict[str, dict]) -> list[dict]:

@@ -31,6 +31,9 @@ class AvoidanceConfig:
             come closer along that axis but may always move away).
         evasion_floor: Cases 1 and 3, our variant: z_max of (5.12)/(5.14)
             is never set below this altitude [m] (None: the thesis, no floor).
+        ground_row: Case 1, a reading: with z_max of (5.12) also the complementary
+            z_min = 0 that the thesis gives (5.14) ("in all cases, the complementary
+            constraint ... z_min = 0") and every z cap of Table 5.1.
         params: further parameters of a user's rule (a TOML table; the rule validates them).
     """
 
@@ -41,6 +44,7 @@ class AvoidanceConfig:
     evasion: tuple[int, ...] | None = None
     rule: str = "shape"
     evasion_floor: float | None = None
+    ground_row: bool = False
     params: dict[str, Any] = field(default_factory=dict)
 
     @property

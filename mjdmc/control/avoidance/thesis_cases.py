@@ -117,6 +117,7 @@ class Case1:
     def __init__(self, config, context: RuleContext):
         self.r_a, self.horizon = config.distance, context.horizon
         self.floor = -np.inf if config.evasion_floor is None else config.evasion_floor
+        self.ground_row = config.ground_row
 
     def rows(self, knowledge: Knowledge) -> OutputRows:
         lower, upper = _open_bounds(knowledge.size)
@@ -124,6 +125,8 @@ class Case1:
         near = np.isfinite(closest)
         z_e = self.r_a - closest[near]
         upper[near, 2] = np.maximum(knowledge.position[near, 2] - z_e, self.floor)
+        if self.ground_row:
+            lower[near, 2] = 0.0
         return OutputRows.axis_bounds(lower, upper, self.horizon)
 
 

@@ -14,6 +14,27 @@ from mjdmc.errors import ConfigError
 
 
 ENGINES = ("batched", "per_agent")
+#: readings of passages the thesis leaves open (docs/readings.md measures every combination)
+READINGS = {
+    # R of (4.6)/(4.9): "diagonal": the diagonal of G'G multiplied by lambda (the text after (4.9)),
+    # R = (lambda - 1) diag(G'G); "identity": R = lambda I ((4.6), R = diag(lambda, ...));
+    # "diagonal_added": R = lambda diag(G'G)
+    "move_suppression_form": ("diagonal", "identity", "diagonal_added"),
+    # the DMC's step response and decision variable: "input": G from the reference input v, moves in
+    # the input's unit; "normalised": Fig. 6.1's normalised step response (steady-state gain 1), moves
+    # of a position reference r in the output's unit, applied as v = K[0] r
+    "step_response": ("input", "normalised"),
+    # (5.7)-(5.8): "command": u_f + u^- + du within the limits (the sent command); "mpc": u^- + du
+    # within the limits (u_f left out); "mixed_units": the "command" bounds, in the input's unit,
+    # applied to the moves as they are (with "normalised": moves in metres bounded by N m)
+    "rate_bounds": ("command", "mpc", "mixed_units"),
+    # where the setpoint trajectory (4.4) starts: "measured": at the measured output; "previous": where
+    # the previous step's trajectory had it for this instant
+    "setpoint_start": ("measured", "previous"),
+    # (4.14): "current": Phi = y_m(t) - y_hat(t), the prediction made for this instant; "printed":
+    # Phi = y_m(t) - y_hat(t + 1), as (4.14) prints it
+    "correction": ("current", "printed"),
+}
 
 
 @dataclass(frozen=True)
@@ -35,6 +56,10 @@ class DmcConfig:
             problem shape) or "per_agent" (each agent stepped alone on its own
             inbox); two ways of batching the same computation
             (`mjdmc.control.multiagent.team`), with identical results.
+        move_suppression_form, step_response, rate_bounds, setpoint_start,
+            correction: readings of the thesis' open passages (`READINGS`,
+            docs/readings.md); the defaults are the readings documented in
+            docs/dmc.md.
     """
 
     sample_time: float = 0.05
@@ -48,6 +73,11 @@ class DmcConfig:
     input_constraint: str = "barrier"
     consensus: str = "euler_step"
     engine: str = "batched"
+    move_suppression_form: str = "diagonal"
+    step_response: str = "input"
+    rate_bounds: str = "command"
+    setpoint_start: str = "measured"
+    correction: str = "current"
 
     def __post_init__(self) -> None:
         lam = self.move_suppression
@@ -75,6 +105,9 @@ class DmcConfig:
             raise ConfigError(f"control.engine: expected one of {ENGINES}, got {self.engine!r}")
         if self.consensus not in CONSENSUS_READINGS:
             raise ConfigError(f"control.consensus: expected one of {CONSENSUS_READINGS}, got {self.consensus!r}")
+        for key, allowed in READINGS.items():
+            if getattr(self, key) not in allowed:
+                raise ConfigError(f"control.{key}: expected one of {allowed}, got {getattr(self, key)!r}")
 
     @property
     def kernel(self) -> KernelSettings:

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from mjdmc.control.dmc.config import DmcConfig
-from mjdmc.control.dmc.dynamic_matrix import AxisDmcModel
+from mjdmc.control.dmc.dynamic_matrix import AxisDmcModel, move_suppressed_hessian
 from mjdmc.control.feedback.linear_model import AXES
 from mjdmc.control.feedback.state_feedback import StateFeedback
 from mjdmc.control.feedback.step_response import step_response
@@ -21,7 +21,13 @@ class DmcDesign:
         config: the DMC parameters.
         feedback: u_f = -K s (4.1) with the Ackermann gains of Table 6.1's poles.
         axes: the four `AxisDmcModel`s (step response, G, Hessian).
-        step: (4, n_p) step responses; G: (4, n_p, n_u); hessian: (4, n_u, n_u).
+        step: (4, n_p) step responses to the reference input v; G: (4, n_p, n_u).
+        scale: (4,) the input move per unit of the decision variable, du = scale w: 1 for
+            `step_response = "input"`, K[0] for "normalised" (w a position-reference move [m]).
+        G_decision: (4, n_p, n_u) the dynamic matrix of w, scale G (Fig. 6.1's normalised
+            step response for "normalised").
+        hessian: (4, n_u, n_u) the Hessian of the tracking cost in w: G_w' G_w + R, R by
+            `move_suppression_form` computed on G_w.
         approach: (n_p,) 1 - alpha^k, k = 1..n_p: the setpoint trajectory (4.4).
         limits: (4,) whole-command bounds per axis (Table 6.1).
     """
@@ -31,6 +37,8 @@ class DmcDesign:
     axes: tuple[AxisDmcModel, ...]
     step: np.ndarray
     G: np.ndarray
+    scale: np.ndarray
+    G_decision: np.ndarray
     hessian: np.ndarray
     approach: np.ndarray
     limits: np.ndarray
@@ -43,9 +51,14 @@ class DmcDesign:
                                              config.prediction_horizon),
                                config.control_horizon, config.move_suppression[a])
             for a in AXES)
-        return cls(config=config, feedback=feedback, axes=axes,
-                   step=np.array([m.step for m in axes]), G=np.array([m.G for m in axes]),
-                   hessian=np.array([m.hessian for m in axes]),
+        G = np.array([m.G for m in axes])
+        scale = feedback.output_gain.copy() if config.step_response == "normalised" else np.ones(len(AXES))
+        G_w = scale[:, None, None] * G
+        return cls(config=config, feedback=feedback, axes=axes, step=np.array([m.step for m in axes]), G=G,
+                   scale=scale, G_decision=G_w,
+                   hessian=np.array([move_suppressed_hessian(G_w[k], config.move_suppression[a],
+                                                             config.move_suppression_form)
+                                     for k, a in enumerate(AXES)]),
                    approach=1.0 - config.setpoint_filter ** np.arange(1, config.prediction_horizon + 1),
                    limits=config.limits.per_axis)
 

@@ -5,7 +5,10 @@ coefficients g_1..g_np: G[k, q] = g_(k-q+1) for k >= q, else 0.
 
 Move suppression (the text after (4.9)): the thesis "multiplies the
 diagonals of G^T G by lambda", i.e. the Hessian of the tracking cost is
-H = G^T G + R with R = (lambda - 1) diag(G^T G).
+H = G^T G + R with R = (lambda - 1) diag(G^T G) (form "diagonal", the
+default); (4.6) writes R = diag(lambda, ..., lambda) (form "identity"); and
+R = lambda diag(G^T G) reads "multiplying" as adding lambda times the
+diagonal (form "diagonal_added").  docs/readings.md compares them.
 """
 
 from __future__ import annotations
@@ -27,6 +30,21 @@ def dynamic_matrix(step: np.ndarray, n_u: int) -> np.ndarray:
     for q in range(n_u):
         G[q:, q] = step[: n_p - q]
     return G
+
+
+MOVE_SUPPRESSION_FORMS = ("diagonal", "identity", "diagonal_added")
+
+
+def move_suppressed_hessian(G: np.ndarray, move_suppression: float, form: str = "diagonal") -> np.ndarray:
+    """H = G'G + R for the dynamic matrix G (n_p, n_u), R by `form` (module docstring)."""
+    gtg = G.T @ G
+    if form == "diagonal":
+        return gtg + (move_suppression - 1.0) * np.diag(np.diag(gtg))
+    if form == "identity":
+        return gtg + move_suppression * np.eye(len(gtg))
+    if form == "diagonal_added":
+        return gtg + move_suppression * np.diag(np.diag(gtg))
+    raise ConfigError(f"control.move_suppression_form: expected one of {MOVE_SUPPRESSION_FORMS}, got {form!r}")
 
 
 @dataclass(frozen=True)
@@ -51,8 +69,7 @@ class AxisDmcModel:
             raise ConfigError(f"control.move_suppression: expected a number >= 1 (the thesis uses 1.001), "
                               f"got {move_suppression}")
         G = dynamic_matrix(step, n_u)
-        gtg = G.T @ G
-        hessian = gtg + (move_suppression - 1.0) * np.diag(np.diag(gtg))
+        hessian = move_suppressed_hessian(G, move_suppression)
         return cls(step=np.asarray(step, dtype=float), G=G, hessian=hessian,
                    move_suppression=float(move_suppression))
 

@@ -27,9 +27,11 @@ class FreeResponses:
         outputs = np.asarray(initial_outputs, dtype=float)
         self.values = np.repeat(outputs[:, :, None], self.step.shape[1] + 1, axis=2)
 
-    def correct(self, agents: np.ndarray, measured: np.ndarray) -> np.ndarray:
-        """(4.14) with measured outputs (A, 4); returns the errors Phi (A, 4)."""
-        error = measured - self.values[agents, :, 0]
+    def correct(self, agents: np.ndarray, measured: np.ndarray, ahead: int = 0) -> np.ndarray:
+        """(4.14) with measured outputs (A, 4); returns the errors Phi (A, 4).  `ahead` = 0 compares the
+        measurement with the prediction made for this instant, 1 with the one for the next instant
+        (the printed (4.14), the reading `correction = "printed"`)."""
+        error = measured - self.values[agents, :, ahead]
         self.values[agents] += error[:, :, None]
         return error
 

@@ -81,6 +81,8 @@ class DmcTeam:
         self.information = self.start[:, [0, 1, 3]].copy()
         self.desired = self.start.copy()
         self.desired[:, 2] = self.altitudes
+        #: each agent's setpoint (4.4) for the current instant (the reading setpoint_start = "previous")
+        self._setpoint_now = self.start.copy()
         self._sends_prediction = rule is not None and rule.wants_predictions
         self._slots: dict[tuple[int, int], ProblemSlot] = {}
         self.problem_hook: ProblemHook | None = None
@@ -121,18 +123,20 @@ class DmcTeam:
         design = self.design
         inbox = self.network.deliver(agents, sent)
         desired = self._desired_positions(agents, own, inbox)
+        cfg = self.config
         outputs = np.column_stack([own.position, own.euler[:, 2]])  # y per axis (A, 4)
-        self.predictions.correct(agents, outputs)  # (4.14)
+        self.predictions.correct(agents, outputs, ahead=int(cfg.correction == "printed"))  # (4.14)
         free = self.predictions.free(agents)
         u_f = design.feedback.feedback(own)
-        error = outputs[:, :, None] + (desired - outputs)[:, :, None] * design.approach - free  # (4.4)-(4.5)
-        lower = -design.limits - self.u_mpc[agents] - u_f  # (5.7)-(5.8)
-        upper = design.limits - self.u_mpc[agents] - u_f
+        start = outputs if cfg.setpoint_start == "measured" else self._setpoint_now[agents]
+        error = start[:, :, None] + (desired - start)[:, :, None] * design.approach - free  # (4.4)-(4.5)
+        self._setpoint_now[agents] = start + (desired - start) * design.approach[0]  # (4.4) at k = 1
+        lower, upper = self._rate_bounds(agents, u_f)  # (5.7)-(5.8), in the decision variable's unit
         rows = None
         if self.rule is not None:
             rows = self.rule.rows(Knowledge(agents, time_now, own.position, own.velocity, free[:, :3], inbox,
                                             self.obstacle_centers, self.obstacle_radii))
-        groups = move_problems(design.G, design.hessian, error, free, lower, upper, rows)
+        groups = move_problems(design.G_decision, design.hessian, error, free, lower, upper, rows)
         A = len(agents)
         moves = np.zeros((A, 4))
         own_time = np.zeros((A, 4))
@@ -156,6 +160,7 @@ class DmcTeam:
             else:
                 own_time[group.agent, group.slot] += spent / group.batch.size
         t0 = time.perf_counter()
+        moves *= design.scale  # the input moves du = scale w
         self.u_mpc[agents] += moves  # (4.10)
         self.predictions.apply(agents, moves)  # (4.13)
         self.predictions.shift(agents)
@@ -169,6 +174,17 @@ class DmcTeam:
         shared += time.perf_counter() - t0
         self._solve_time[agents] = shared / (A * 4) + own_time
         return command
+
+    def _rate_bounds(self, agents: np.ndarray, u_f: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(5.7)-(5.8) per agent and axis (A, 4), in the unit of the decision variable w (du = scale w)."""
+        limits, mode, scale = self.design.limits, self.config.rate_bounds, self.design.scale
+        feedback = 0.0 if mode == "mpc" else u_f
+        lower = -limits - self.u_mpc[agents] - feedback
+        upper = limits - self.u_mpc[agents] - feedback
+        if mode == "mixed_units" or np.all(scale == 1.0):
+            return lower, upper
+        lower, upper = lower / scale, upper / scale
+        return np.minimum(lower, upper), np.maximum(lower, upper)
 
     def _desired_positions(self, agents: np.ndarray, own: AgentStates, inbox: Inbox) -> np.ndarray:
         """(A, 4) desired (x, y, z, psi) by consensus (4.3); roots hold their start."""

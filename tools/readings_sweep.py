@@ -1,0 +1,202 @@
+"""Sweep the open readings of the thesis on its own models and score each against what the thesis reports.
+
+    .venv/bin/python tools/readings_sweep.py --plant linear --jobs 2 --out out/readings.json \\
+        [--grid consensus=euler_step,normalised ...] [--scenarios baseline case2 ...] [--doc docs/readings.md]
+
+Every combination of the readings in the grid (default: every value of every reading of
+`mjdmc.control.dmc.config.READINGS`, the consensus readings of (4.3) and Case 1's `ground_row`) flies the
+chosen thesis scenarios on `--plant` (the thesis' linear (3.27)-(3.30) or nonlinear (3.26) model) with the
+same controller; each run is scored against the thesis' quoted values (`ITEMS`, the list of issue 10 item 3):
+the largest roll/pitch of Cases 1-4 within 1.5x of the quoted angle, the safety outcomes, and Table 6.2's
+consensus times within 10 %.  Results go to a JSON file (resumable: finished runs are kept) and, with
+`--doc`, to a Markdown table of every combination and item.
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import json
+import os
+import platform
+import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from pathlib import Path
+
+import numpy as np
+
+from mjdmc.apps.reproduce import THESIS
+
+READING_KEYS = {"consensus": "control.consensus", "move_suppression_form": "control.move_suppression_form",
+                "step_response": "control.step_response", "rate_bounds": "control.rate_bounds",
+                "setpoint_start": "control.setpoint_start", "correction": "control.correction",
+                "ground_row": "avoidance.ground_row"}
+DEFAULTS = {"consensus": "euler_step", "move_suppression_form": "diagonal", "step_response": "input",
+            "rate_bounds": "command", "setpoint_start": "measured", "correction": "current", "ground_row": "false"}
+# the thesis' quoted values (mjdmc/apps/thesis_reference.toml): the largest roll or pitch [rad], Table 6.2 [s]
+TILT = {name: max(ref.max_roll, ref.max_pitch) for name, ref in THESIS.items() if ref.max_roll is not None}
+TABLE_6_2 = {name: ref.consensus_s for name, ref in THESIS.items() if ref.consensus_s is not None}
+SAFE = 1.5  # 2 r_s [m]
+ANGLE_FACTOR = 1.5
+DISTANCE_TOLERANCE = 0.10  # relative, for quoted closest distances
+CONSENSUS_TOLERANCE = 0.10
+CONSENSUS_TOLERANCES = (0.05, 0.01, 1e-3, 1e-4, 1e-6)  # [m] formation error bands for the consensus time
+
+
+def grid_values() -> dict[str, tuple]:
+    from mjdmc.control.dmc.config import READINGS
+    from mjdmc.control.multiagent.consensus import CONSENSUS_READINGS
+
+    return {"consensus": CONSENSUS_READINGS, **READINGS, "ground_row": ("false", "true")}
+
+
+def fly(job: tuple[dict, str, str, float | None]) -> dict:
+    """Worker: one scenario with one combination of readings; the quantities the items score."""
+    combo, name, plant, duration = job
+    from mjdmc.errors import MjdmcError
+    from mjdmc.run import load_scenario, simulate
+    from mjdmc.sim.metrics import consensus_time, formation_error
+
+    overrides = [f"{READING_KEYS[k]}={v}" for k, v in combo.items()] + [f"plant={plant}"]
+    if duration is not None:
+        overrides.append(f"duration={duration}")
+    tic = time.perf_counter()
+    try:
+        result = simulate(load_scenario(f"thesis/{name}", overrides))
+    except MjdmcError as err:
+        return {"error": str(err)}
+    m, traj = result.metrics, result.trajectory
+    out = {k: m[k] for k in ("consensus_time_s", "min_pair_distance_m", "min_pair_time_s", "min_obstacle_clearance_m",
+                             "max_abs_roll_rad", "max_abs_pitch_rad", "min_altitude_m", "qp_failures")}
+    out["wall_s"] = time.perf_counter() - tic
+    pos, t = traj["position"], traj["time"]
+    n = pos.shape[1]
+    scenario = result.scenario
+    error = formation_error(pos, scenario.formation.slot_offsets(n), scenario.formation.altitudes(n))
+    # Table 6.2's consensus time is not defined by the thesis: ours at 5 cm, and at tighter tolerances
+    out["consensus_time_at"] = {str(tol): consensus_time(t, error, tol) for tol in CONSENSUS_TOLERANCES}
+    for i, j in ((2, 3), (1, 4)):  # the baseline's conflicts, at control rate
+        d = np.linalg.norm(pos[:, i - 1] - pos[:, j - 1], axis=1)
+        out[f"Q{i}{j}"] = [float(d.min()), float(t[d.argmin()])]
+    return out
+
+
+def _within(value, target: float, tolerance: float) -> bool:
+    return value is not None and abs(value - target) <= tolerance * target
+
+
+def score(runs: dict[str, dict]) -> dict[str, bool | None]:
+    """Item -> reproduced (None: a run it needs is missing)."""
+    items: dict[str, bool | None] = {}
+
+    def get(name):
+        r = runs.get(name)
+        return None if r is None or "error" in r else r
+
+    for name, quoted in TILT.items():
+        r = get(name)
+        tilt = None if r is None else max(r["max_abs_roll_rad"], r["max_abs_pitch_rad"])
+        items[f"tilt {name}"] = None if r is None else bool(quoted / ANGLE_FACTOR <= tilt <= quoted * ANGLE_FACTOR)
+    for name in ("case1", "case3"):
+        r = get(name)
+        items[f"safe {name}"] = None if r is None else bool(r["min_pair_distance_m"] >= SAFE)
+    r = get("case2")
+    items["case2 closest 1.6-1.77 m"] = None if r is None else bool(
+        1.6 * (1 - DISTANCE_TOLERANCE) <= r["min_pair_distance_m"] <= 1.77 * (1 + DISTANCE_TOLERANCE))
+    r = get("case2_lambda_z_1.1")
+    items["lambda_z 1.1 closest 1.873 m"] = None if r is None else _within(r["min_pair_distance_m"], 1.873,
+                                                                           DISTANCE_TOLERANCE)
+    r = get("case4")
+    items["case4 obstacle 1.605 m"] = None if r is None else _within(r["min_obstacle_clearance_m"], 1.605,
+                                                                     DISTANCE_TOLERANCE)
+    r = get("baseline")
+    items["baseline Q23, Q14 conflicts at 3-6 s"] = None if r is None else bool(
+        all(r[p][0] < SAFE and 3.0 <= r[p][1] <= 6.0 for p in ("Q23", "Q14")))
+    for name, quoted in TABLE_6_2.items():
+        r = get(name)
+        items[f"consensus {name}"] = None if r is None else _within(r["consensus_time_s"], quoted,
+                                                                    CONSENSUS_TOLERANCE)
+    return items
+
+
+def combos(grid: dict[str, tuple]) -> list[dict]:
+    keys = list(grid)
+    return [dict(zip(keys, values)) for values in itertools.product(*(grid[k] for k in keys))]
+
+
+def label(combo: dict) -> str:
+    """The readings that differ from the defaults ("defaults" if none)."""
+    changed = [f"{k}={v}" for k, v in combo.items() if DEFAULTS.get(k) != v]
+    return ", ".join(changed) or "defaults"
+
+
+def markdown(results: dict, plant: str, command: str) -> str:
+    rows = []
+    for key, runs in results.items():
+        items = score(runs)
+        known = [v for v in items.values() if v is not None]
+        rows.append((sum(known), len(known), key, items, runs))
+    rows.sort(key=lambda r: (-r[0], r[2]))
+    names = list(rows[0][3]) if rows else []
+    lines = [f"Plant: `{plant}`. Command: `{command}` ({platform.machine()}, Python {platform.python_version()}).", "",
+             "| readings (differences from the defaults) | reproduced | " + " | ".join(names) + " |",
+             "|---|---|" + "---|" * len(names)]
+    for total, known, key, items, runs in rows:
+        cells = []
+        for n in names:
+            v = items[n]
+            cells.append("—" if v is None else ("**yes**" if v else "no"))
+        lines.append(f"| {label(json.loads(key))} | {total} / {known} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--plant", default="linear", choices=["linear", "nonlinear", "mujoco"])
+    parser.add_argument("--grid", nargs="*", default=[], metavar="READING=V1,V2",
+                        help="readings to sweep (others at their defaults); default: every reading, every value")
+    parser.add_argument("--scenarios", nargs="+", default=None, help="thesis scenarios (default: those the items need)")
+    parser.add_argument("--duration", type=float, default=None, help="override every scenario's duration [s]")
+    parser.add_argument("--jobs", type=int, default=2)
+    parser.add_argument("--out", type=Path, default=Path("out/readings.json"))
+    parser.add_argument("--doc", type=Path, default=None, help="write the Markdown table here")
+    args = parser.parse_args()
+    values = grid_values()
+    if args.grid:
+        grid = {k: (DEFAULTS[k],) for k in values}
+        for text in args.grid:
+            key, raw = text.split("=", 1)
+            if key not in values:
+                raise SystemExit(f"--grid: unknown reading {key!r} (expected one of {sorted(values)})")
+            grid[key] = tuple(raw.split(","))
+    else:
+        grid = dict(values)
+    scenarios = args.scenarios or sorted(set(TILT) | set(TABLE_6_2) | {"baseline"})
+    results: dict[str, dict] = json.loads(args.out.read_text()) if args.out.exists() else {}
+    jobs = []
+    for combo in combos(grid):
+        key = json.dumps(combo, sort_keys=True)
+        done = results.setdefault(key, {})
+        jobs += [(combo, name, args.plant, args.duration) for name in scenarios if name not in done]
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    print(f"{len(jobs)} runs to fly ({len(results)} combinations)", flush=True)
+    with ProcessPoolExecutor(args.jobs) as pool:
+        futures = {pool.submit(fly, job): job for job in jobs}
+        for k, future in enumerate(as_completed(futures), 1):
+            combo, name, _, _ = futures[future]
+            results[json.dumps(combo, sort_keys=True)][name] = future.result()
+            if k % 10 == 0 or k == len(jobs):
+                tmp = args.out.with_suffix(".tmp")
+                tmp.write_text(json.dumps(results, indent=1))
+                os.replace(tmp, args.out)
+                print(f"{k}/{len(jobs)}", flush=True)
+    command = "tools/readings_sweep.py " + " ".join(os.sys.argv[1:])
+    text = markdown(results, args.plant, command)
+    if args.doc is not None:
+        args.doc.parent.mkdir(parents=True, exist_ok=True)
+        args.doc.write_text(text)
+    print(text)
+
+
+if __name__ == "__main__":
+    main()
