@@ -119,9 +119,19 @@ def score(runs: dict[str, dict]) -> dict[str, bool | None]:
     return items
 
 
+def equivalent(combo: dict) -> bool:
+    """Whether `combo` flies like another combination of the grid, so it need not be flown: the normalised
+    step response changes nothing but the decision variable's unit unless R = lambda I or the bounds are
+    applied in mixed units (tests/test_readings.py), and "mixed_units" is "command" for the input's unit."""
+    if combo.get("step_response") == "normalised":
+        return combo.get("move_suppression_form") != "identity" and combo.get("rate_bounds") != "mixed_units"
+    return combo.get("rate_bounds") == "mixed_units"
+
+
 def combos(grid: dict[str, tuple]) -> list[dict]:
     keys = list(grid)
-    return [dict(zip(keys, values)) for values in itertools.product(*(grid[k] for k in keys))]
+    every = [dict(zip(keys, values)) for values in itertools.product(*(grid[k] for k in keys))]
+    return [c for c in every if not equivalent(c)]
 
 
 def label(combo: dict) -> str:

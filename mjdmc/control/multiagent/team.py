@@ -131,7 +131,7 @@ class DmcTeam:
         start = outputs if cfg.setpoint_start == "measured" else self._setpoint_now[agents]
         error = start[:, :, None] + (desired - start)[:, :, None] * design.approach - free  # (4.4)-(4.5)
         self._setpoint_now[agents] = start + (desired - start) * design.approach[0]  # (4.4) at k = 1
-        lower, upper = self._rate_bounds(agents, u_f)  # (5.7)-(5.8), in the decision variable's unit
+        lower, upper = self.rate_bounds(agents, u_f)  # (5.7)-(5.8), in the decision variable's unit
         rows = None
         if self.rule is not None:
             rows = self.rule.rows(Knowledge(agents, time_now, own.position, own.velocity, free[:, :3], inbox,
@@ -175,7 +175,7 @@ class DmcTeam:
         self._solve_time[agents] = shared / (A * 4) + own_time
         return command
 
-    def _rate_bounds(self, agents: np.ndarray, u_f: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def rate_bounds(self, agents: np.ndarray, u_f: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(5.7)-(5.8) per agent and axis (A, 4), in the unit of the decision variable w (du = scale w)."""
         limits, mode, scale = self.design.limits, self.config.rate_bounds, self.design.scale
         feedback = 0.0 if mode == "mpc" else u_f
