@@ -195,7 +195,7 @@ def main() -> None:
         for k, future in enumerate(as_completed(futures), 1):
             combo, name, _, _ = futures[future]
             results[json.dumps(combo, sort_keys=True)][name] = future.result()
-            if k % 10 == 0 or k == len(jobs):
+            if True:  # every finished run is kept (the sweep resumes from the file)
                 tmp = args.out.with_suffix(".tmp")
                 tmp.write_text(json.dumps(results, indent=1))
                 os.replace(tmp, args.out)

@@ -19,7 +19,7 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
-from mjdmc.errors import ConfigError
+from mjdmc.registry import Registry
 from mjdmc.plant.state import AgentStates
 
 COUNTERS = ("softened", "inexact", "qp_calls", "newton_iterations")
@@ -60,30 +60,19 @@ def telemetry_of(controller: TeamController) -> StepTelemetry:
 
 #: factory(scenario: mjdmc.scenario.Scenario, scene: mjdmc.plant.scene.Scene) -> TeamController
 ControllerFactory = Callable[[Any, Any], TeamController]
-_CONTROLLERS: dict[str, ControllerFactory] = {}
+_CONTROLLERS: Registry[ControllerFactory] = Registry("controller", "controller")
 
 
 def register_controller(name: str, factory: ControllerFactory | None = None, *, replace: bool = False):
     """Register `factory(scenario, scene) -> TeamController` as controller `name` (usable as a decorator)."""
-    if not isinstance(name, str) or not name.isidentifier():
-        raise ConfigError(f"controller name: expected an identifier, got {name!r}")
-
-    def register(f: ControllerFactory) -> ControllerFactory:
-        if name in _CONTROLLERS and not replace:
-            raise ConfigError(f"controller {name!r} is registered already (pass replace=True)")
-        _CONTROLLERS[name] = f
-        return f
-
+    register = _CONTROLLERS.decorator(name, lambda f: f, replace)
     return register if factory is None else register(factory)
 
 
 def controller_factory(name: str) -> ControllerFactory:
     """The registered controller `name` (ConfigError naming `controller` if there is none)."""
-    if name not in _CONTROLLERS:
-        raise ConfigError(f"controller: expected one of the registered controllers {sorted(_CONTROLLERS)}, "
-                          f"got {name!r}")
-    return _CONTROLLERS[name]
+    return _CONTROLLERS.get(name)
 
 
 def controller_names() -> list[str]:
-    return sorted(_CONTROLLERS)
+    return _CONTROLLERS.names()

@@ -32,7 +32,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from mjdmc.control.multiagent.network import Inbox
-from mjdmc.errors import ConfigError
+from mjdmc.registry import Registry
 
 
 @dataclass(frozen=True)
@@ -129,32 +129,21 @@ class RuleSpec:
     validate: RuleValidator | None = None
 
 
-_RULES: dict[str, RuleSpec] = {}
+_RULES: Registry[RuleSpec] = Registry("avoidance rule", "avoidance.method", reserved=("none",))
 
 
 def register_avoidance_rule(name: str, factory: RuleFactory | None = None, *, validate: RuleValidator | None = None,
                             replace: bool = False):
     """Register `factory` as avoidance rule `name` (usable as a decorator).  `validate(config,
     n_agents)` raises `ConfigError` for a configuration the rule cannot fly."""
-    if not isinstance(name, str) or not name.isidentifier() or name == "none":
-        raise ConfigError(f"avoidance rule name: expected an identifier other than 'none', got {name!r}")
-
-    def register(f: RuleFactory) -> RuleFactory:
-        if name in _RULES and not replace:
-            raise ConfigError(f"avoidance rule {name!r} is registered already (pass replace=True)")
-        _RULES[name] = RuleSpec(name, f, validate)
-        return f
-
+    register = _RULES.decorator(name, lambda f: RuleSpec(name, f, validate), replace)
     return register if factory is None else register(factory)
 
 
 def avoidance_rule(name: str) -> RuleSpec:
     """The registered rule `name` (ConfigError naming `avoidance.method` if there is none)."""
-    if name not in _RULES:
-        raise ConfigError(f"avoidance.method: expected 'none' or one of the registered rules "
-                          f"{sorted(_RULES)}, got {name!r}")
-    return _RULES[name]
+    return _RULES.get(name)
 
 
 def avoidance_rule_names() -> list[str]:
-    return sorted(_RULES)
+    return _RULES.names()

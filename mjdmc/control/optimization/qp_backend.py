@@ -156,44 +156,41 @@ class ProxqpBackend:
         """min 1/2 x'Hx + g'x s.t. l <= C x <= u, box: a persistent QP per row capacity (multiples of 4,
         padded with copies of the first row whose bounds are +-BIG).  Returns (x, the rows' multipliers:
         > 0 at the upper bound, < 0 at the lower)."""
-        m, n = C.shape
+        m = len(C)
         cap = -(-m // 4) * 4
         pad = cap - m
         Cp = np.vstack([C, np.repeat(C[:1], pad, axis=0)]) if pad else C
-        lp = np.concatenate([_big(l, -1), np.full(pad, -BIG)])
-        up = np.concatenate([_big(u, 1), np.full(pad, BIG)])
-        lb, ub = _box(lb, -1, n), _box(ub, 1, n)
-        key = (n, cap)
-        qp = self._sized.get(key)
-        if qp is None:
-            qp = self._sized[key] = self._new_qp(n, cap)
-            qp.init(H, g, None, None, Cp, lp, up, lb, ub)
-        else:
-            qp.update(H=H, g=g, C=Cp, l=lp, u=up, l_box=lb, u_box=ub, update_preconditioner=False)
-        qp.solve()
-        if qp.results.info.status != self._proxqp.QPSolverOutput.PROXQP_SOLVED:
-            del self._sized[key]
-            return None
-        return qp.results.x.copy(), qp.results.z[:m].copy()
+        lp = np.concatenate([l, np.full(pad, -BIG)])
+        up = np.concatenate([u, np.full(pad, BIG)])
+        results = self._persistent(self._sized, H, g, Cp, lp, up, lb, ub)
+        return None if results is None else (results.x.copy(), results.z[:m].copy())
 
     def _solve_full(self, H, g, C, l, u, lb=None, ub=None) -> np.ndarray | None:
+        results = self._persistent(self._full, H, g, C, l, u, lb, ub)
+        if results is None:
+            self.failures += 1
+            return None
+        return results.x.copy()
+
+    def _persistent(self, cache: dict, H, g, C, l, u, lb, ub):
+        """Solve with the persistent QP of this shape in `cache` (made on first use, updated and
+        warm-started after); its results, or None when ProxSuite fails (the QP is then dropped: a
+        failed solve poisons the warm start, so the next call starts from a fresh problem)."""
         m, n = C.shape
         l, u = _big(l, -1), _big(u, 1)
         lb, ub = _box(lb, -1, n), _box(ub, 1, n)
         key = (n, m)
-        qp = self._full.get(key)
+        qp = cache.get(key)
         if qp is None:
-            qp = self._full[key] = self._new_qp(n, m)
+            qp = cache[key] = self._new_qp(n, m)
             qp.init(H, g, None, None, C, l, u, lb, ub)
         else:
             qp.update(H=H, g=g, C=C, l=l, u=u, l_box=lb, u_box=ub, update_preconditioner=False)
         qp.solve()
         if qp.results.info.status != self._proxqp.QPSolverOutput.PROXQP_SOLVED:
-            # a failed solve poisons the warm start: the next call starts from a fresh problem
-            del self._full[key]
-            self.failures += 1
+            del cache[key]
             return None
-        return qp.results.x.copy()
+        return qp.results
 
 
 def _big(bounds: np.ndarray, sign: int) -> np.ndarray:
