@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 export MUJOCO_GL ?= disable
 
-.PHONY: demo test test-slow check-wheel reproduce bench bench-quick clean
+.PHONY: demo test test-slow check-wheel reproduce swarm-report bench bench-quick clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -19,6 +19,10 @@ demo: $(STAMP)
 # every thesis scenario; regenerates docs/reproduction.md (+ figures, metrics)
 reproduce: $(STAMP)
 	$(BIN)/mjdmc reproduce --out out/reproduction --jobs 2 --doc docs/reproduction.md
+
+# the grid of campaigns of tools/swarm_grid.toml; regenerates docs/swarm.md (+ figures); docs/campaigns.md
+swarm-report: $(STAMP)
+	$(BIN)/mjdmc campaign-report tools/swarm_grid.toml --out out/swarm --doc docs/swarm.md
 
 # the committed speed table: BENCHMARKS.md and BENCHMARKS.json (installs the other QP solvers to compare)
 bench: $(STAMP)

@@ -1,8 +1,8 @@
-"""Command line: `mjdmc run SCENARIO.toml`, `mjdmc reproduce`, `mjdmc bench`.
+"""Command line: `mjdmc run SCENARIO.toml`, `mjdmc reproduce`, `mjdmc bench`, `mjdmc campaign`, `mjdmc campaign-report`.
 
 Exit codes (docs/cli.md): 0 success, 2 bad input (one line naming the field,
 before any simulation), 1 runtime failure, 130 / 143 interrupted by SIGINT /
-SIGTERM (partial outputs removed).
+SIGTERM (partial outputs removed; a campaign keeps its finished runs).
 """
 
 from __future__ import annotations
@@ -106,7 +106,35 @@ def _parser() -> argparse.ArgumentParser:
     bench.add_argument("--json", type=_path, default=Path("out") / "bench.json", help="results file")
     bench.add_argument("--markdown", type=_path, metavar="BENCHMARKS.md",
                        help="write the table between the bench markers of this file")
+    camp = sub.add_parser("campaign", help="fly a scenario once per seed (jittered starts) and write its success rates")
+    camp.add_argument("scenario", type=_path, nargs="?", help="scenario file (TOML) or shipped name, e.g. thesis/case2")
+    _campaign_options(camp)
+    camp.add_argument("--seeds", required=True, metavar="A-B", help="seeds A to B (inclusive), one run each")
+    camp.add_argument("--jitter", type=float, default=0.001, metavar="SIGMA",
+                      help="standard deviation of the seeded x-y start offsets [m] (default 0.001)")
+    camp.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY.PATH=VALUE",
+                      help="override a scenario key (repeatable), as for mjdmc run")
+    camp.add_argument("--sweep", action="append", metavar="KEY=V1,V2,...",
+                      help="fly the campaign for each value of a scenario key (scenario=A,B: for each scenario)")
+    grid = sub.add_parser("campaign-report", help="fly a grid of campaigns (GRID.toml) and write a Markdown report")
+    grid.add_argument("grid", type=_path, metavar="GRID.toml", help="the grid: scenarios x methods x plants x seeds")
+    _campaign_options(grid)
+    grid.add_argument("--seeds", metavar="A-B", help="override the grid's seeds (short checks)")
+    grid.add_argument("--doc", type=_path, metavar="PATH.md", help="also write the report there, figures beside it")
     return parser
+
+
+def _campaign_options(parser: argparse.ArgumentParser) -> None:
+    """The options `mjdmc campaign` and `mjdmc campaign-report` share."""
+    parser.add_argument("--out", type=_path, required=True, help="output folder; an existing folder is replaced "
+                        "only if mjdmc wrote it")
+    parser.add_argument("--duration", type=float, help="override the simulated seconds of every run")
+    parser.add_argument("--jobs", type=int, help="runs at once (default: one per core; on a Ray cluster: all)")
+    parser.add_argument("--backend", default="local", metavar="local|ray",
+                        help="local processes (default) or Ray tasks (pip install 'mjdmc[ray]')")
+    parser.add_argument("--ray-address", metavar="ADDR", help="a running Ray cluster (auto, HOST:6379, "
+                        "ray://HOST:10001); default: start a local Ray instance")
+    parser.add_argument("--quiet", action="store_true", help="no progress bar or summary")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -122,6 +150,9 @@ def main(argv: list[str] | None = None) -> int:
             return _reproduce(args)
         if args.command == "bench":
             return _bench(args, argv)
+        if args.command in ("campaign", "campaign-report"):
+            with _stop_on_signals():
+                return _campaign(args, argv)
     except ConfigError as err:
         print(f"mjdmc: error: {_one_line(err)}", file=sys.stderr)
         return 2
@@ -232,6 +263,48 @@ def _bench(args, argv) -> int:
     if args.markdown is not None:
         update_markdown(args.markdown, section)
     print(section)
+    return 0
+
+
+def _campaign(args, argv) -> int:
+    """`mjdmc campaign` and `mjdmc campaign-report`: 0 when every run was flown (failed runs are results), else
+    the finished runs are kept and the exit is 130 / 143 (a signal) or 1 (a worker died)."""
+    import shlex
+
+    from mjdmc.apps.campaign_backends import Backend
+
+    backend = Backend(args.backend, args.jobs, args.ray_address)
+    command = shlex.join(["mjdmc", *(argv if argv is not None else sys.argv[1:])])
+    stops = (_Signalled, KeyboardInterrupt)
+    if args.command == "campaign":
+        from mjdmc.apps.campaign import one_line_summary, run_campaign
+
+        if args.sweep is not None and len(args.sweep) > 1:
+            raise ConfigError("--sweep: expected one KEY=V1,V2,... (a grid of several keys: mjdmc campaign-report)")
+        outcome = run_campaign(args.scenario, args.seeds, args.out, args.jitter, args.duration, args.overrides,
+                               args.sweep[0] if args.sweep else None, backend, command, args.quiet, stops)
+        wrote = "runs.csv, runs.jsonl, summary.json, closest_approach.png" + (", safe_rate.png" if args.sweep else "")
+    else:
+        from mjdmc.apps.campaign_report import run_report
+
+        outcome = run_report(args.grid, args.out, args.doc, args.seeds, args.duration, backend, command, args.quiet,
+                             stops)
+        wrote = "REPORT.md, runs.csv, runs.jsonl, summary.json, figures" + \
+            (f" and {args.doc}" if args.doc and outcome.stopped is None else "")
+    done = len(outcome.records)
+    kept = f"kept {done} finished run{'' if done == 1 else 's'} of {outcome.planned} in {args.out}"
+    if outcome.stop_signal is not None:
+        print(f"mjdmc: interrupted by {signal.Signals(outcome.stop_signal).name}; {kept} (summary.json: "
+              f'"interrupted": true)', file=sys.stderr)
+        return 128 + outcome.stop_signal
+    if outcome.stopped is not None:
+        print(f"mjdmc: failed: {_one_line(outcome.stopped)}; {kept} (summary.json: \"interrupted\": true)",
+              file=sys.stderr)
+        return 1
+    if not args.quiet:
+        print(f"wrote {args.out}: {wrote}")
+        if args.command == "campaign":
+            print(one_line_summary(outcome.summary))
     return 0
 
 

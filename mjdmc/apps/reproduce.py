@@ -32,8 +32,9 @@ from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
-from mjdmc.errors import ConfigError, MjdmcError
+from mjdmc.apps.campaign import START_JITTER, is_safe, max_tilt
 from mjdmc.apps.output import atomic_output_dir
+from mjdmc.errors import ConfigError, MjdmcError
 from mjdmc.resources import scenarios_dir
 from mjdmc.sim.plant import PLANTS
 
@@ -42,7 +43,6 @@ CONSENSUS_MATCH = 0.10  # relative difference [-] within which a consensus time 
 DOC_FIGURES = ("trajectories_2d", "distances")
 PERTURBED_RUNS = 2  # runs per scenario with jittered starts (seeds 1, 2, ...)
 GRAPH_STUDIES = {"case2_spanning_tree", "case2_strongly_connected", "case2_5agents_a", "case2_5agents_b"}
-START_JITTER = 0.001  # [m] standard deviation of their x-y start offsets
 MODELS = tuple(p for p in PLANTS if p != "mujoco")  # the thesis' own models
 PLANT_LABELS = {"mujoco": "MuJoCo", "linear": "linear", "nonlinear": "nonlinear"}
 TILT_FACTOR = 2.0  # a largest angle counts as the thesis' when within this factor of its quoted one
@@ -232,7 +232,7 @@ def _robustness(m: dict) -> str:
     failed = len(m.get("perturbed", [])) - len(runs)
     if not m.get("perturbed"):
         return "—"
-    return f"{sum(_safe(r) for r in runs)} / {len(runs)}" + (f" ({failed} failed)" if failed else "")
+    return f"{sum(is_safe(r) for r in runs)} / {len(runs)}" + (f" ({failed} failed)" if failed else "")
 
 
 def _perturbed_pairs(m: dict) -> str:
@@ -252,23 +252,12 @@ def _verdict_consensus(ours: float | None, theirs: float | None) -> str:
     return "reproduced" if abs(ours - theirs) <= CONSENSUS_MATCH * theirs else "differs"
 
 
-def _safe(m: dict) -> bool:
-    """No pair closer than 2 r_s, no agent closer than r_s to an obstacle's surface, no contact (every plant)."""
-    return (m["safety_violation_s"] == 0 and m.get("obstacle_violation_s", 0) == 0 and m["quad_contacts"] == 0
-            and m["obstacle_contacts"] == 0)
-
-
 def _verdict_safety(m: dict, theirs: bool | None) -> str:
-    ours = _safe(m)
+    ours = is_safe(m)
     label = "safe" if ours else "violated"
     if theirs is None:
         return label
     return f"{label} ({'as' if ours == theirs else 'unlike'} the thesis)"
-
-
-def _tilt(m: dict) -> float:
-    """Largest |roll| or |pitch| of a run [rad]."""
-    return max(m["max_abs_roll_rad"], m["max_abs_pitch_rad"])
 
 
 def _thesis_tilt(ref: ThesisValues) -> float | None:
@@ -379,9 +368,9 @@ def _three_plants_table(results: dict[str, dict[str, dict]], plants: list[str]) 
             f"| {name} | {_f(r.consensus_s)} | {_cells(by_plant, plants, lambda m: _f(m['consensus_time_s'], 1))} | "
             f"{_f(r.min_pair_m, 3)} | {_cells(by_plant, plants, lambda m: _f(m['min_pair_distance_m']))} | "
             f"{_f(r.min_obstacle_m, 3)} | {_cells(by_plant, plants, lambda m: _f(m['min_obstacle_clearance_m']))} | "
-            f"{_f(_thesis_tilt(r))} | {_cells(by_plant, plants, lambda m: f'{_tilt(m):.2f}')} | "
+            f"{_f(_thesis_tilt(r))} | {_cells(by_plant, plants, lambda m: f'{max_tilt(m):.2f}')} | "
             f"{_cells(by_plant, plants, lambda m: _f(m.get('min_altitude_m')))} | {thesis_outcome} | "
-            f"{_cells(by_plant, plants, lambda m: 'safe' if _safe(m) else 'violated')} |")
+            f"{_cells(by_plant, plants, lambda m: 'safe' if is_safe(m) else 'violated')} |")
     return lines
 
 
@@ -440,7 +429,7 @@ def _consensus_ok(name: str, m: dict) -> bool:
 
 def _safety_ok(name: str, m: dict) -> bool:
     """The safety outcome the thesis reports (safe where it reports none)."""
-    return _safe(m) == (ref(name).safe is not False)
+    return is_safe(m) == (ref(name).safe is not False)
 
 
 def causes(results: dict[str, dict[str, dict]]) -> list[str]:
@@ -465,11 +454,11 @@ def causes(results: dict[str, dict[str, dict]]) -> list[str]:
                    "bounds; BENCHMARKS.md has single-core numbers.")
 
     def tilt_ok(name: str, m: dict) -> bool:
-        return _tilt(m) <= TILT_FACTOR * _thesis_tilt(ref(name))
+        return max_tilt(m) <= TILT_FACTOR * _thesis_tilt(ref(name))
 
     tilted = [n for n, m in mj.items() if _thesis_tilt(ref(n)) and not tilt_ok(n, m)]
     if tilted:
-        values = "; ".join(f"{n} {per_plant(n, lambda m: f'{_tilt(m):.2f}')} (thesis {_thesis_tilt(ref(n)):.2f})"
+        values = "; ".join(f"{n} {per_plant(n, lambda m: f'{max_tilt(m):.2f}')} (thesis {_thesis_tilt(ref(n)):.2f})"
                            for n in tilted)
         out.append(f"Angles: the largest |roll| or |pitch| [rad], {labels}, is more than {TILT_FACTOR:g}× the "
                    f"thesis' quoted value in {values}. Cause — {_attributed(_grouped(results, tilted, tilt_ok))}.")
@@ -499,7 +488,7 @@ def causes(results: dict[str, dict[str, dict]]) -> list[str]:
                            or ref(name).consensus_s is not None and not _consensus_ok(name, mj[name])):
             out.append(_case_cause(results, name, reading, plants, labels))
 
-    unsafe = [n for n, m in mj.items() if n.startswith("case2") and not _safe(m) and ref(n).safe is not False]
+    unsafe = [n for n, m in mj.items() if n.startswith("case2") and not is_safe(m) and ref(n).safe is not False]
     if unsafe:
         out.append(f"Case 2 family: {', '.join(unsafe)} violated the safety distance in MuJoCo (closest pair "
                    f"{labels}: " + "; ".join(f"{n} {per_plant(n, lambda m: _f(m['min_pair_distance_m']))} m"
@@ -508,8 +497,8 @@ def causes(results: dict[str, dict[str, dict]]) -> list[str]:
                    "predetermined direction per agent is often infeasible together with the input limits (counted "
                    "as QP failures and softened by the least uniform relaxation), and the outcome is sensitive to "
                    "small changes of starts, alpha and lambda (docs/avoidance.md).")
-    only_models = [n for n, m in mj.items() if _safe(m) and ref(n).safe is not False
-                   and any(not _safe(x) for x in _models(results[n]))]
+    only_models = [n for n, m in mj.items() if is_safe(m) and ref(n).safe is not False
+                   and any(not is_safe(x) for x in _models(results[n]))]
     if only_models:
         out.append("Violated on a thesis model but safe in MuJoCo: " + "; ".join(
             f"{n} (closest pair {labels} {per_plant(n, lambda m: _f(m['min_pair_distance_m']))} m)"
@@ -520,7 +509,7 @@ def causes(results: dict[str, dict[str, dict]]) -> list[str]:
         out.append("Consensus time reproduced in MuJoCo but not on a thesis model: " + "; ".join(
             f"{n} {per_plant(n, lambda m: _f(m['consensus_time_s'], 1))} s (thesis {ref(n).consensus_s:.2f} s)"
             for n in timely) + ".")
-    flips = [n for n, m in mj.items() if any(_safe(r) != _safe(m) for r in m.get("perturbed", []) if "error" not in r)]
+    flips = [n for n, m in mj.items() if any(is_safe(r) != is_safe(m) for r in m.get("perturbed", []) if "error" not in r)]
     if flips:
         out.append(f"Sensitivity ({', '.join(flips)}): the outcome (safe or not) changes when every start moves by "
                    f"about {_jitter(mj) * 1e3:g} mm. The avoidance constraints switch on and off every few "
@@ -571,7 +560,7 @@ def _case_cause(results: dict[str, dict[str, dict]], name: str, reading: str, pl
     clearance = (f", obstacle clearance {_cells(by_plant, plants, lambda m: _f(m['min_obstacle_clearance_m']))} m"
                  if mj["min_obstacle_clearance_m"] is not None else "")
     text = (f"Case {name[len('case'):]}, {labels}: "
-            f"{_cells(by_plant, plants, lambda m: 'safe' if _safe(m) else 'violated')}, consensus "
+            f"{_cells(by_plant, plants, lambda m: 'safe' if is_safe(m) else 'violated')}, consensus "
             f"{_cells(by_plant, plants, lambda m: _f(m['consensus_time_s'], 1))} s, closest pair "
             f"{_cells(by_plant, plants, lambda m: _f(m['min_pair_distance_m']))} m{clearance}, lowest z "
             f"{_cells(by_plant, plants, lambda m: _f(m.get('min_altitude_m')))} m, flipped "

@@ -1,0 +1,544 @@
+"""`mjdmc campaign`: one scenario flown over many seeds, and its success rates.
+
+    mjdmc campaign thesis/case2 --seeds 1-20 --out out/case2-campaign
+    mjdmc campaign thesis/case2 --seeds 1-20 --sweep avoidance.method=none,case2 --out out/case2-methods
+
+One run per seed (and per sweep value): the scenario with `seed` = the seed
+and `start_jitter` = σ (`--jitter`, default START_JITTER = 1 mm), so that each
+seed moves every start by its own random x-y offset (`mjdmc.scenario`).  The
+runs are flown in parallel, on local processes or as Ray tasks
+(`mjdmc.apps.campaign_backends`).  Same campaign, same rows: the runs are
+deterministic and the rows are sorted by sweep value, then seed (only the
+measured times, `wall_time_s`, `realtime_factor`, `solve_time_ms.*` and
+`solve_ms_per_agent_step`, differ between two campaigns).
+
+Definitions, per run, from its metrics (`mjdmc.sim.metrics`; distances at the
+physics rate):
+- *safe*: no pair closer than 2 r_s (`safety_violation_s` = 0), no quad
+  closer than r_s to an obstacle's surface (`obstacle_violation_s` = 0), and
+  MuJoCo records no contact, quad-quad or quad-obstacle (`quad_contacts` =
+  `obstacle_contacts` = 0);
+- *completed*: the formation error (`mjdmc.sim.metrics.formation_error`)
+  below COMPLETION_TOLERANCE = 0.1 m at the end of the run;
+- *failed*: the run stopped with an mjdmc error (a `SimulationError`, for
+  which `mjdmc run` exits 1, e.g. the physics diverged; or the scene refused
+  its jittered starts): counted unsafe and not completed, its one-line error
+  in runs.csv; the distance, tilt, time and compute statistics are over the
+  runs that did not fail;
+- *max tilt*: the larger of a run's largest |roll| and |pitch| [rad];
+- *compute per agent-step*: the sum over the four axes of the mean solve time
+  per agent and control step [ms] (`solve_time_ms`);
+- `safe_rate_ci95`, `completion_rate_ci95`: Wilson score intervals at 95 %
+  (`wilson_interval`); `p5`, `median`: numpy's linearly interpolated
+  percentiles.
+
+Outputs, in the folder `--out DIR`, staged like `mjdmc run`'s
+(`mjdmc.apps.output`: a hidden sibling renamed into place; a folder that mjdmc
+did not write is never replaced): `runs.csv` (one row per run: the sweep
+value, seed, status, safe, completed, max tilt, compute per agent-step, error,
+then every scalar metric, per-axis ones as `solve_time_ms.x.mean`, ...),
+`runs.jsonl` (each run's full metrics, per pair too), `summary.json`
+(`statistics`, overall and per sweep value, the command and the machine),
+`closest_approach.png` (histogram and ECDF of each run's closest pair, with
+the 2 r_s line) and, with a sweep, `safe_rate.png` (safe and completion rates
+with their 95 % intervals against the sweep values).
+
+Interruption: each finished run is appended to `runs.partial.jsonl` in the
+stage as it comes in (flushed and synced).  On SIGINT / SIGTERM (or a worker
+that dies) the runs still flying are stopped, and the finished ones are
+finalised like a complete campaign, with `"interrupted": true`, `stopped_by`
+and `runs_planned` in summary.json; the folder is then put in place (exit
+130 / 143, or 1).  If no run had finished, the stage is removed and an
+earlier folder stays.  A process killed outright (SIGKILL), or outputs that
+cannot be written (a full disk), leave the stage `.DIR.XXXXXXXX/` with
+`runs.partial.jsonl`.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import json
+import math
+import os
+import re
+import signal
+import time
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from mjdmc.apps.campaign_backends import Backend, open_backend
+from mjdmc.apps.output import StagedFolder, check_output_folder, signals_deferred, write_json
+from mjdmc.errors import ConfigError, MjdmcError
+from mjdmc.scenario import Scenario, load_scenario, parse_override
+
+COMPLETION_TOLERANCE = 0.1  # [m] formation error at the end below which a run is completed
+START_JITTER = 0.001  # [m] default standard deviation of the x-y start offsets
+Z_95 = 1.959963984540054  # the standard normal's 97.5 % quantile
+MAX_SEEDS = 1_000_000  # runs per sweep value (a bound on a typo, not on the machine)
+PARTIAL = "runs.partial.jsonl"
+SWEEP_SCENARIO = "scenario"  # `--sweep scenario=A,B`: fly scenario files instead of SCENARIO
+RESERVED = {"seed": "--seeds", "start_jitter": "--jitter"}  # keys the campaign sets itself
+LEAD_COLUMNS = ("seed", "n_agents", "status", "safe", "completed", "max_tilt_rad", "solve_ms_per_agent_step", "error")
+PER_ITEM = ("pair_min_distance_m",)  # metrics per pair: in runs.jsonl only
+CLOSEST_LABEL = "closest pair distance of a run [m]"
+FIGSIZE = (11.0, 4.5)  # [in]
+DPI = 100
+
+
+# -- what a run's outcome is -------------------------------------------------------------------------------------
+
+def is_safe(m: dict) -> bool:
+    """No pair closer than 2 r_s, no agent closer than r_s to an obstacle's surface, no contact (every plant)."""
+    return (m["safety_violation_s"] == 0 and m.get("obstacle_violation_s", 0) == 0 and m["quad_contacts"] == 0
+            and m["obstacle_contacts"] == 0)
+
+
+def is_completed(m: dict) -> bool:
+    """The formation error below COMPLETION_TOLERANCE at the end of the run."""
+    return m["final_formation_error_m"] < COMPLETION_TOLERANCE
+
+
+def max_tilt(m: dict) -> float:
+    """Largest |roll| or |pitch| of a run [rad]."""
+    return max(m["max_abs_roll_rad"], m["max_abs_pitch_rad"])
+
+
+def solve_ms_per_agent_step(m: dict) -> float | None:
+    """Compute per agent and control step [ms]: the four axes' mean solve times summed (None: not reported)."""
+    stats = m.get("solve_time_ms")
+    return None if not stats else float(sum(axis["mean"] for axis in stats.values()))
+
+
+def wilson_interval(successes: int, runs: int, z: float = Z_95) -> tuple[float, float]:
+    """Wilson score interval of the rate successes / runs (95 % for the default z), (low, high) in [0, 1]."""
+    if not (0 <= successes <= runs) or runs < 1:
+        raise ValueError(f"wilson_interval: expected 0 <= successes <= runs and runs >= 1, got {successes}, {runs}")
+    p = successes / runs
+    scale = 1 + z * z / runs
+    centre = (p + z * z / (2 * runs)) / scale
+    half = z / scale * math.sqrt(p * (1 - p) / runs + z * z / (4 * runs * runs))
+    return (0.0 if successes == 0 else max(0.0, centre - half), 1.0 if successes == runs else min(1.0, centre + half))
+
+
+# -- the command line's values ---------------------------------------------------------------------------------
+
+def parse_seeds(text: str) -> range:
+    """`A-B` (inclusive, 0 <= A <= B) or `A` as a range of seeds; a one-line ConfigError naming --seeds."""
+    match = re.fullmatch(r"\s*(\d+)\s*(?:-\s*(\d+)\s*)?", str(text))
+    first, last = (int(match[1]), int(match[2] or match[1])) if match else (None, None)
+    if first is None or last < first:
+        raise ConfigError(f"--seeds: expected A-B with integers 0 <= A <= B (e.g. 1-20), got {str(text)!r}")
+    if last - first + 1 > MAX_SEEDS:
+        raise ConfigError(f"--seeds: expected at most {MAX_SEEDS} seeds, got {last - first + 1}")
+    return range(first, last + 1)
+
+
+def split_values(text: str) -> list[str]:
+    """`a,[1, 2],b` -> ['a', '[1, 2]', 'b']: commas inside brackets or quotes do not split."""
+    values, depth, quote, start = [], 0, None, 0
+    for k, c in enumerate(text):
+        if quote:
+            quote = None if c == quote else quote
+        elif c in "\"'":
+            quote = c
+        elif c in "[{":
+            depth += 1
+        elif c in "]}":
+            depth -= 1
+        elif c == "," and depth == 0:
+            values.append(text[start:k].strip())
+            start = k + 1
+    return values + [text[start:].strip()]
+
+
+def parse_sweep(text: str) -> tuple[str, list[str]]:
+    """`KEY=V1,V2,...` -> (KEY, [V1, V2, ...]); a one-line ConfigError naming --sweep."""
+    key, _, raw = str(text).partition("=")
+    key = key.strip()
+    values = split_values(raw) if raw.strip() else []
+    if not key or not values or not all(values):
+        raise ConfigError(f"--sweep: expected KEY=V1,V2,... with at least one value (e.g. "
+                          f"avoidance.method=none,case2), got {str(text)!r}")
+    if key in RESERVED:
+        raise ConfigError(f"--sweep {key}: set by {RESERVED[key]}; expected another scenario key")
+    repeated = [v for k, v in enumerate(values) if v in values[:k]]
+    if repeated:
+        raise ConfigError(f"--sweep: expected each value once, got {repeated[0]!r} twice")
+    return key, values
+
+
+@dataclass(frozen=True)
+class Task:
+    """One run of a campaign: its labels (e.g. the sweep value), its seed and the scenario flown."""
+
+    labels: tuple[tuple[str, str], ...]
+    seed: int
+    scenario: Scenario
+
+
+def seeded_runs(scenario: str | Path, seeds: Sequence[int], jitter: float, overrides: Iterable[str] = (),
+                labels: tuple[tuple[str, str], ...] = ()) -> list[Task]:
+    """The runs of one scenario over `seeds`: loaded once with `overrides` (validated, one-line ConfigError)
+    and flown with `seed` = each seed, `start_jitter` = `jitter` [m] (as `--set seed=.. --set start_jitter=..`)."""
+    if not (isinstance(jitter, (int, float)) and math.isfinite(jitter) and jitter >= 0):
+        raise ConfigError(f"--jitter: expected a number of metres >= 0, got {jitter!r}")
+    for text in overrides:
+        parts, _ = parse_override(text)
+        if parts[0] in RESERVED:
+            raise ConfigError(f"--set {text}: the campaign sets {parts[0]} ({RESERVED[parts[0]]}); expected "
+                              f"another key")
+    base = load_scenario(scenario, [*overrides, f"seed={seeds[0]}", f"start_jitter={float(jitter)!r}"])
+    return [Task(labels, seed, dataclasses.replace(base, seed=seed)) for seed in seeds]
+
+
+# -- a run, in a worker --------------------------------------------------------------------------------------------
+
+def fly(scenario: Scenario) -> dict:
+    """Worker: the metrics of one run, or {"error": one line} if it stopped with an mjdmc error."""
+    from mjdmc.run import simulate
+
+    try:
+        return simulate(scenario).metrics
+    except MjdmcError as err:
+        kind = "error" if isinstance(err, ConfigError) else "failed"
+        return {"error": f"{kind}: {' '.join(str(err).split())}"}
+
+
+def make_record(index: int, task: Task, result: dict) -> dict:
+    """What runs.jsonl keeps of a run: labels, seed, outcome, and the full metrics (none for a failed run)."""
+    failed = "error" in result
+    return {"index": index, "labels": dict(task.labels), "seed": task.seed, "n_agents": len(task.scenario.starts),
+            "status": "failed" if failed else "ok", "safe": not failed and is_safe(result),
+            "completed": not failed and is_completed(result),
+            "max_tilt_rad": None if failed else max_tilt(result),
+            "solve_ms_per_agent_step": None if failed else solve_ms_per_agent_step(result),
+            "error": result["error"] if failed else None, "metrics": None if failed else result}
+
+
+def scalar_metrics(metrics: dict, prefix: str = "") -> dict:
+    """The scalar metrics, per-axis tables flattened (`solve_time_ms.x.mean`); lists and per-pair tables left out."""
+    out = {}
+    for key, value in metrics.items():
+        if key in PER_ITEM or isinstance(value, list):
+            continue
+        if isinstance(value, dict):
+            out.update(scalar_metrics(value, f"{prefix}{key}."))
+        else:
+            out[f"{prefix}{key}"] = value
+    return out
+
+
+def csv_rows(records: list[dict]) -> tuple[list[str], list[dict]]:
+    """(columns, rows) of runs.csv: labels, LEAD_COLUMNS, then every scalar metric not among them."""
+    labels = list(dict.fromkeys(k for r in records for k in r["labels"]))
+    rows, columns = [], {}
+    for r in records:
+        row = {**r["labels"], **{k: r[k] for k in LEAD_COLUMNS}}
+        row.update({k: v for k, v in scalar_metrics(r["metrics"] or {}).items() if k not in row})
+        rows.append(row)
+        columns.update(dict.fromkeys(row))
+    return [*labels, *LEAD_COLUMNS, *(c for c in columns if c not in labels and c not in LEAD_COLUMNS)], rows
+
+
+def write_runs(folder: Path, records: list[dict]) -> None:
+    """runs.csv and runs.jsonl in `folder` (records in their order)."""
+    columns, rows = csv_rows(records)
+    with open(folder / "runs.csv", "w", newline="", encoding="utf-8") as f:
+        writer = csv.DictWriter(f, columns, restval="")
+        writer.writeheader()
+        writer.writerows({k: "" if v is None else v for k, v in row.items()} for row in rows)
+    (folder / "runs.jsonl").write_text("".join(json.dumps(r) + "\n" for r in records), encoding="utf-8")
+
+
+# -- statistics ----------------------------------------------------------------------------------------------------
+
+def _spread(values: list[float], *names: str) -> dict | None:
+    """{name: statistic} of `values` for names among min, p5, median, max (None without values)."""
+    if not values:
+        return None
+    stats = {"min": np.min, "p5": lambda v: np.percentile(v, 5), "median": np.median, "max": np.max}
+    return {name: float(stats[name](values)) for name in names}
+
+
+def statistics(records: list[dict]) -> dict:
+    """The outcome of a set of runs (see the module docstring): counts, rates with their Wilson intervals,
+    closest approach, obstacle clearance, tilt, consensus time and compute of the runs that did not fail."""
+    n = len(records)
+    flown = [r["metrics"] for r in records if r["status"] == "ok"]
+    safe, completed = sum(r["safe"] for r in records), sum(r["completed"] for r in records)
+
+    def values(key: str) -> list[float]:
+        return [m[key] for m in flown if m.get(key) is not None]
+
+    return {
+        "runs": n, "safe_runs": safe, "completed_runs": completed, "failed_runs": n - len(flown),
+        "safe_rate": safe / n if n else None, "safe_rate_ci95": list(wilson_interval(safe, n)) if n else None,
+        "completion_rate": completed / n if n else None,
+        "completion_rate_ci95": list(wilson_interval(completed, n)) if n else None,
+        "min_pair_distance_m": _spread(values("min_pair_distance_m"), "min", "p5", "median"),
+        "min_obstacle_clearance_m": _spread(values("min_obstacle_clearance_m"), "min", "p5", "median"),
+        "max_tilt_rad": _spread([max_tilt(m) for m in flown], "max", "median"),
+        "consensus_time_s": _spread(values("consensus_time_s"), "median", "max"),
+        "runs_with_consensus": len(values("consensus_time_s")),
+        "solve_ms_per_agent_step": _spread([v for v in map(solve_ms_per_agent_step, flown) if v is not None],
+                                           "median", "max"),
+    }
+
+
+# -- figures -------------------------------------------------------------------------------------------------------
+
+def _figure():
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=FIGSIZE)
+    FigureCanvasAgg(fig)
+    return fig
+
+
+def distribution_figure(path: Path, groups: dict[str, list[float]], marks: dict[str, float], xlabel: str,
+                        title: str) -> None:
+    """Histogram and ECDF of each group's values, with a dashed red line at each mark ({label: x})."""
+    fig = _figure()
+    hist, ecdf = fig.subplots(1, 2)
+    everything = [v for vs in groups.values() for v in vs]
+    if everything:  # the bins span the marks too
+        span = everything + list(marks.values())
+        edges = np.linspace(min(span), max(span), min(40, max(5, len(everything) // 2)) + 1)
+        for label, vs in groups.items():
+            if vs:
+                hist.hist(vs, bins=edges, histtype="step", linewidth=1.5, label=f"{label} ({len(vs)})")
+                x = np.sort(vs)
+                ecdf.step(np.r_[x[0], x], np.arange(len(x) + 1) / len(x), where="post", label=label)
+    else:
+        hist.text(0.5, 0.5, "no run finished without failing", ha="center", transform=hist.transAxes)
+    for label, x in marks.items():
+        for ax in (hist, ecdf):
+            ax.axvline(x, color="red", linestyle="--", linewidth=1, label=label if ax is hist else None)
+    hist.set(xlabel=xlabel, ylabel="runs", title="histogram")
+    ecdf.set(xlabel=xlabel, ylabel="fraction of runs", title="ECDF", ylim=(0, 1.02))
+    hist.legend(fontsize=8)
+    if len(groups) > 1:
+        ecdf.legend(fontsize=8)
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=DPI)
+
+
+def safety_marks(tasks: Iterable[Task]) -> dict[str, float]:
+    """{label: 2 r_s [m]} of the scenarios flown, for `distribution_figure`."""
+    return {f"2 r_s = {d:g} m": d for d in sorted({2 * t.scenario.avoidance.safety_radius for t in tasks})}
+
+
+def closest_pairs(records: Iterable[dict]) -> list[float]:
+    """The closest pair distance [m] of each run that did not fail (and has a pair)."""
+    return [r["metrics"]["min_pair_distance_m"] for r in records
+            if r["metrics"] and r["metrics"]["min_pair_distance_m"] is not None]
+
+
+def rate_figure(path: Path, xs: list[str], series: dict[str, list[tuple[int, int]]], xlabel: str, title: str) -> None:
+    """Rates k / n with their Wilson 95 % intervals against `xs` (numeric axis if every x is a number)."""
+    fig = _figure()
+    ax = fig.subplots()
+    try:
+        positions = [float(x) for x in xs]
+    except ValueError:
+        positions = list(range(len(xs)))
+        ax.set_xticks(positions, xs, rotation=20 if sum(map(len, xs)) > 60 else 0, fontsize=8)
+    for offset, (label, counts) in enumerate(series.items()):
+        points = [(p, k / n, *wilson_interval(k, n)) for p, (k, n) in zip(positions, counts) if n]
+        if not points:
+            continue
+        p, rate, low, high = map(np.array, zip(*points))
+        shift = (offset - (len(series) - 1) / 2) * 0.04 * (max(positions) - min(positions) or 1)
+        ax.errorbar(p + shift, rate, yerr=[rate - low, high - rate], marker="o", capsize=4, label=label)
+    ax.set(xlabel=xlabel, ylabel="rate (95 % Wilson interval)", ylim=(-0.03, 1.03), title=title)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=DPI)
+
+
+# -- flying and keeping the runs -----------------------------------------------------------------------------------
+
+@dataclass
+class Outcome:
+    """What a campaign (or a grid of them) did: the records of the finished runs (in task order), how many were
+    planned, what stopped it early (None: every run finished), its wall time [s] and summary."""
+
+    out: Path
+    records: list[dict]
+    planned: int
+    stopped: BaseException | None
+    wall_time_s: float
+    summary: dict | None = None
+
+    @property
+    def stop_signal(self) -> int | None:
+        """The signal that stopped it (SIGINT for a KeyboardInterrupt), None if none did."""
+        if self.stopped is None or isinstance(self.stopped, MjdmcError):
+            return None
+        return int(getattr(self.stopped, "signum", signal.SIGINT))
+
+
+def stopped_by(stop: BaseException | None) -> str | None:
+    """How summary.json names what stopped a campaign early: `SIGINT`, `SIGTERM`, or `error: ...`."""
+    if stop is None:
+        return None
+    if isinstance(stop, MjdmcError):
+        return f"error: {' '.join(str(stop).split())}"
+    return signal.Signals(getattr(stop, "signum", signal.SIGINT)).name
+
+
+def execute(tasks: list[Task], backend: Backend, out: Path, protected: Iterable[Path],
+            finish: Callable[[Path, list[dict], BaseException | None, float], dict], desc: str = "campaign",
+            quiet: bool = False, stops: tuple[type[BaseException], ...] = (KeyboardInterrupt,)) -> Outcome:
+    """Fly `tasks` on `backend` into a staged `out`: each finished run appended to PARTIAL, then
+    `finish(folder, records, stopped, wall)` writes the outputs (returning the summary) and the folder is put in
+    place.  A stop (`stops`, or an MjdmcError of the backend) after some run finished keeps those runs
+    (`Outcome.stopped`); before any, the stage is removed and the stop raised."""
+    protected = list(protected)
+    check_output_folder(out, protected)
+    wall = time.perf_counter()
+    records: list[dict] = []
+    stopped = stage = None
+    try:
+        with open_backend(backend) as session:
+            with signals_deferred():  # a stage exists only once it is known for removal
+                stage = StagedFolder(out, protected)
+            stopped = _collect(session, tasks, stage.tmp, records, desc, quiet, stops)
+    except (*stops, MjdmcError) as stop:  # while the backend starts or shuts down
+        if stage is None:
+            raise
+        stopped = stopped or stop
+    except BaseException:
+        if stage is not None:
+            stage.discard()
+        raise
+    if not records:  # stopped before any run finished: nothing to keep
+        stage.discard()
+        raise stopped if stopped is not None else MjdmcError("campaign: no run to fly")
+    records.sort(key=lambda r: r["index"])
+    summary = None
+    try:
+        with signals_deferred():  # a signal now is delivered once the folder is in place
+            summary = finish(stage.tmp, records, stopped, time.perf_counter() - wall)
+            (stage.tmp / PARTIAL).unlink()
+            stage.commit()
+    except stops as late:  # the folder is in place: report the signal
+        stopped = stopped or late
+    except OSError as err:  # e.g. a full disk: the finished runs stay in the stage's PARTIAL
+        raise MjdmcError(f"outputs: could not write {err.filename or out} ({err.strerror or err}); the "
+                         f"{len(records)} finished runs are in {stage.tmp / PARTIAL}") from None
+    except BaseException:
+        stage.discard()
+        raise
+    return Outcome(Path(out), records, len(tasks), stopped, time.perf_counter() - wall, summary)
+
+
+def _collect(session, tasks: list[Task], folder: Path, records: list[dict], desc: str, quiet: bool,
+             stops: tuple[type[BaseException], ...]) -> BaseException | None:
+    """Fly the tasks, appending each finished run to `records` and to PARTIAL; returns what stopped it early."""
+    from tqdm import tqdm
+
+    with open(folder / PARTIAL, "a", encoding="utf-8") as partial, \
+            tqdm(total=len(tasks), desc=desc, unit="run", disable=quiet or None, leave=False) as bar:
+        runs = session.run_all(fly, [t.scenario for t in tasks])
+        try:
+            for index, result in runs:
+                record = make_record(index, tasks[index], result)
+                with signals_deferred():  # the line and the list stay in step
+                    partial.write(json.dumps(record) + "\n")
+                    partial.flush()
+                    os.fsync(partial.fileno())
+                    records.append(record)
+                bar.update()
+                bar.set_postfix_str(f"safe {sum(r['safe'] for r in records)}/{len(records)}")
+        except (*stops, MjdmcError) as stop:
+            return stop
+        finally:
+            runs.close()  # stops the runs still flying
+    return None
+
+
+# -- the campaign --------------------------------------------------------------------------------------------------
+
+def run_campaign(scenario: str | Path | None, seeds: str | range, out: Path, jitter: float = START_JITTER,
+                 duration: float | None = None, overrides: Sequence[str] = (), sweep: str | None = None,
+                 backend: Backend = Backend(), command: str = "", quiet: bool = False,
+                 stops: tuple[type[BaseException], ...] = (KeyboardInterrupt,)) -> Outcome:
+    """Fly `scenario` once per seed (and per sweep value `KEY=V1,V2,...`) on `backend` and write `out`
+    (module docstring).  Every input is checked before the first run (one-line ConfigError); a stop
+    (`stops`) keeps the finished runs (`Outcome.stopped`)."""
+    seeds = parse_seeds(seeds) if isinstance(seeds, str) else seeds
+    if duration is not None and not (math.isfinite(duration) and duration > 0):
+        raise ConfigError(f"--duration: expected a positive number of seconds, got {duration}")
+    key, values = parse_sweep(sweep) if sweep is not None else (None, [None])
+    if key == SWEEP_SCENARIO and scenario is not None:
+        raise ConfigError(f"SCENARIO {scenario}: not with --sweep scenario=... (the sweep names the scenarios)")
+    if key != SWEEP_SCENARIO and scenario is None:
+        raise ConfigError("SCENARIO: expected a scenario file or a shipped name such as thesis/case2 (or --sweep "
+                          "scenario=A,B,...)")
+    backend.check()
+    extra = [*overrides, *([] if duration is None else [f"duration={float(duration)!r}"])]
+    tasks = []
+    for value in values:
+        flown = value if key == SWEEP_SCENARIO else scenario
+        swept = [] if key in (None, SWEEP_SCENARIO) else [f"{key}={value}"]
+        try:
+            tasks += seeded_runs(flown, seeds, jitter, [*extra, *swept], (("sweep", value),) if key else ())
+        except ConfigError as err:
+            raise ConfigError(f"--sweep {key}={value}: {err}" if key else str(err)) from None
+    from mjdmc.resources import resolve_scenario
+
+    sources = list(dict.fromkeys(resolve_scenario(v if key == SWEEP_SCENARIO else scenario) for v in values))
+    names = list(dict.fromkeys(t.scenario.name for t in tasks))
+    settings = {"scenario": names[0] if len(names) == 1 else names, "command": command,
+                "backend": backend.kind, "jobs": backend.concurrency, "ray_address": backend.address,
+                "seeds": [seeds[0], seeds[-1]], "jitter_m": float(jitter), "duration_s": duration,
+                "overrides": list(overrides), "completion_tolerance_m": COMPLETION_TOLERANCE}
+
+    def finish(folder: Path, records: list[dict], stopped: BaseException | None, wall: float) -> dict:
+        return write_campaign(folder, tasks, records, stopped, wall, settings, key, values)
+
+    return execute(tasks, backend, out, sources, finish, desc=names[0] if len(names) == 1 else "campaign",
+                   quiet=quiet, stops=stops)
+
+
+def write_campaign(folder: Path, tasks: list[Task], records: list[dict], stopped: BaseException | None, wall: float,
+                   settings: dict, key: str | None, values: list[str | None]) -> dict:
+    """runs.csv, runs.jsonl, summary.json and the figures of a campaign in `folder`; returns the summary."""
+    from mjdmc.apps.bench import machine
+
+    write_runs(folder, records)
+    summary = {**settings, "interrupted": stopped is not None, "stopped_by": stopped_by(stopped),
+               "runs_planned": len(tasks), **statistics(records), "wall_time_s": wall, "machine": machine()}
+    groups = {v: [r for r in records if r["labels"].get("sweep") == v] for v in values}
+    if key is not None:
+        summary["sweep"] = {"key": key, "values": values,
+                            "groups": [{"value": v, **statistics(rs)} for v, rs in groups.items()]}
+    write_json(folder / "summary.json", summary)
+    pairs = {("all runs" if v is None else str(v)): closest_pairs(rs) for v, rs in groups.items()}
+    title = f"{summary['scenario']}: closest approach of {sum(map(len, pairs.values()))} runs" + \
+        (f" ({summary['failed_runs']} failed, not shown)" if summary["failed_runs"] else "") + \
+        (" (interrupted)" if stopped is not None else "")
+    distribution_figure(folder / "closest_approach.png", pairs, safety_marks(tasks), CLOSEST_LABEL, title)
+    if key is not None:
+        stats = summary["sweep"]["groups"]
+        rate_figure(folder / "safe_rate.png", [str(v) for v in values],
+                    {"safe": [(g["safe_runs"], g["runs"]) for g in stats],
+                     "completed": [(g["completed_runs"], g["runs"]) for g in stats]},
+                    key, f"{summary['scenario']}: rates against {key}")
+    return summary
+
+
+def one_line_summary(summary: dict) -> str:
+    """`18 of 20 runs safe (90 %, 95 % CI 70-97 %), 19 completed, 1 failed`."""
+    low, high = summary["safe_rate_ci95"]
+    return (f"{summary['safe_runs']} of {summary['runs']} runs safe ({100 * summary['safe_rate']:.0f} %, 95 % CI "
+            f"{100 * low:.0f}-{100 * high:.0f} %), {summary['completed_runs']} completed, "
+            f"{summary['failed_runs']} failed")

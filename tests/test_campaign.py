@@ -1,0 +1,419 @@
+"""Issue 12, item 4: `mjdmc campaign`, one run per seed, success rates with Wilson intervals; local processes
+and Ray; an interrupted campaign keeps its finished runs."""
+
+import csv
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from test_cli_safety import snapshot
+
+import mjdmc.run
+from mjdmc.apps.campaign import PARTIAL, wilson_interval
+from mjdmc.apps.cli import main
+from mjdmc.apps.output import MARKER
+from mjdmc.errors import SimulationError
+
+CASE2 = "thesis/case2"
+#: measured, not simulated: the only columns that differ between two flights of the same run
+TIMING = ("wall_time_s", "realtime_factor", "solve_ms_per_agent_step")
+
+
+def _rows(folder: Path) -> list[dict]:
+    with open(folder / "runs.csv", newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def _physics(row: dict) -> dict:
+    """A runs.csv row without the measured times."""
+    return {k: v for k, v in row.items() if k not in TIMING and not k.startswith("solve_time_ms.")}
+
+
+def _summary(folder: Path) -> dict:
+    return json.loads((folder / "summary.json").read_text())
+
+
+@pytest.fixture(scope="module")
+def campaign3(tmp_path_factory) -> Path:
+    """Case 2 over seeds 1-3, 2 s each, on two local processes."""
+    out = tmp_path_factory.mktemp("campaign") / "c3"
+    assert main(["campaign", CASE2, "--seeds", "1-3", "--duration", "2", "--jobs", "2", "--out", str(out),
+                 "--quiet"]) == 0
+    return out
+
+
+# -- Wilson score interval -----------------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("k, n, low, high", [
+    # Newcombe (1998), Stat. Med. 17:857, Table I, method 3 (score interval without continuity correction)
+    (81, 263, 0.2553, 0.3662), (15, 148, 0.0624, 0.1605), (0, 20, 0.0, 0.1611), (1, 29, 0.0061, 0.1718),
+    (5, 10, 0.2366, 0.7634), (20, 20, 0.8389, 1.0)])
+def test_wilson_interval_matches_published_values(k, n, low, high):
+    got = wilson_interval(k, n)
+    assert got == pytest.approx((low, high), abs=5e-5)
+
+
+def test_wilson_interval_properties():
+    from scipy.stats import binomtest
+
+    z2 = 1.959963984540054 ** 2
+    assert wilson_interval(3, 3) == (pytest.approx(3 / (3 + z2), rel=1e-12), 1.0)  # k = n: low = n / (n + z^2)
+    for n in (1, 2, 7, 50, 1000):
+        for k in range(0, n + 1, max(1, n // 7)):
+            low, high = wilson_interval(k, n)
+            assert 0 <= low <= k / n <= high <= 1
+            assert (low, high) == pytest.approx(tuple(binomtest(k, n).proportion_ci(method="wilson")), abs=1e-12)
+            assert wilson_interval(n - k, n) == pytest.approx((1 - high, 1 - low), abs=1e-12)  # symmetric
+    assert wilson_interval(0, 5) == (0.0, pytest.approx(z2 / (5 + z2)))
+    for bad in ((1, 0), (-1, 3), (4, 3)):
+        with pytest.raises(ValueError):
+            wilson_interval(*bad)
+
+
+def test_safe_and_completed_follow_their_definitions():
+    from mjdmc.apps.campaign import is_completed, is_safe, max_tilt
+
+    clean = {"safety_violation_s": 0.0, "obstacle_violation_s": 0.0, "quad_contacts": 0, "obstacle_contacts": 0,
+             "final_formation_error_m": 0.0999, "max_abs_roll_rad": 0.2, "max_abs_pitch_rad": 0.3}
+    assert is_safe(clean) and is_completed(clean) and max_tilt(clean) == 0.3
+    for key, value in [("safety_violation_s", 0.002), ("obstacle_violation_s", 0.002), ("quad_contacts", 1),
+                       ("obstacle_contacts", 1)]:
+        assert not is_safe({**clean, key: value}), key
+    assert not is_completed({**clean, "final_formation_error_m": 0.1})
+
+
+# -- a local campaign against the runs it flies -----------------------------------------------------------------
+
+def test_campaign_rows_are_the_runs_of_mjdmc_run(campaign3, tmp_path):
+    rows = _rows(campaign3)
+    assert [r["seed"] for r in rows] == ["1", "2", "3"] and {r["status"] for r in rows} == {"ok"}
+    records = [json.loads(line) for line in (campaign3 / "runs.jsonl").read_text().splitlines()]
+    assert [r["seed"] for r in records] == [1, 2, 3]
+    assert len({r["min_pair_distance_m"] for r in rows}) == 3  # every seed moved the starts its own way
+    # seed 2 flown alone by `mjdmc run` is the campaign's second row, metric for metric
+    single = tmp_path / "single"
+    assert main(["run", CASE2, "--duration", "2", "--seed", "2", "--set", "start_jitter=0.001", "--out", str(single),
+                 "--quiet"]) == 0
+    metrics = json.loads((single / "metrics.json").read_text())
+    assert metrics["seed"] == 2 and metrics["start_jitter_m"] == 0.001
+    flat = {k: v for k, v in metrics.items() if not isinstance(v, (dict, list))}
+    flat.update({f"max_abs_input.{a}": v for a, v in metrics["max_abs_input"].items()})
+    row = _physics(rows[1])
+    compared = 0
+    for key, value in flat.items():
+        if key in TIMING:
+            continue
+        assert row[key] == ("" if value is None else str(value)), key
+        compared += 1
+    assert compared >= 25
+    assert records[1]["metrics"]["pair_min_distance_m"] == metrics["pair_min_distance_m"]
+    assert records[1]["metrics"]["final_yaw_rad"] == metrics["final_yaw_rad"]
+    # the outcome columns from the metrics' definitions
+    safe = (metrics["safety_violation_s"] == 0 and metrics["obstacle_violation_s"] == 0
+            and metrics["quad_contacts"] == 0 and metrics["obstacle_contacts"] == 0)
+    assert row["safe"] == str(safe) and row["completed"] == str(metrics["final_formation_error_m"] < 0.1)
+    assert float(row["max_tilt_rad"]) == max(metrics["max_abs_roll_rad"], metrics["max_abs_pitch_rad"])
+
+
+def test_campaign_summary_is_computed_from_its_rows(campaign3):
+    rows, s = _rows(campaign3), _summary(campaign3)
+    safe = sum(r["safe"] == "True" for r in rows)
+    completed = sum(r["completed"] == "True" for r in rows)
+    assert (s["runs"], s["safe_runs"], s["completed_runs"], s["failed_runs"]) == (3, safe, completed, 0)
+    assert s["safe_rate"] == safe / 3 and s["safe_rate_ci95"] == list(wilson_interval(safe, 3))
+    assert s["completion_rate"] == completed / 3
+    pairs = [float(r["min_pair_distance_m"]) for r in rows]
+    assert s["min_pair_distance_m"] == {"min": min(pairs), "p5": pytest.approx(float(np.percentile(pairs, 5))),
+                                        "median": float(np.median(pairs))}
+    tilts = [float(r["max_tilt_rad"]) for r in rows]
+    assert s["max_tilt_rad"] == {"max": max(tilts), "median": float(np.median(tilts))}
+    assert s["interrupted"] is False and s["runs_planned"] == 3 and s["seeds"] == [1, 3] and s["jitter_m"] == 0.001
+    assert s["command"].startswith("mjdmc campaign thesis/case2 --seeds 1-3") and s["machine"]["cores"] >= 1
+    assert s["wall_time_s"] > 0 and s["backend"] == "local"
+    assert (campaign3 / "closest_approach.png").stat().st_size > 10_000 and (campaign3 / MARKER).is_file()
+    assert not (campaign3 / PARTIAL).exists() and not (campaign3 / "safe_rate.png").exists()
+
+
+def test_a_failed_run_counts_as_unsafe_and_not_completed(tmp_path, monkeypatch):
+    real = mjdmc.run.simulate
+
+    def diverging(scenario, *args, **kwargs):  # the forked workers inherit this
+        if scenario.seed == 2:
+            raise SimulationError("physics diverged at t = 0.500 s (non-finite qpos)")
+        return real(scenario, *args, **kwargs)
+
+    monkeypatch.setattr(mjdmc.run, "simulate", diverging)
+    out = tmp_path / "c"
+    assert main(["campaign", CASE2, "--seeds", "1-3", "--duration", "1", "--jobs", "2", "--out", str(out),
+                 "--quiet"]) == 0
+    rows, s = _rows(out), _summary(out)
+    failed = rows[1]
+    assert failed["seed"] == "2" and failed["status"] == "failed"
+    assert (failed["safe"], failed["completed"]) == ("False", "False")
+    assert failed["error"] == "failed: physics diverged at t = 0.500 s (non-finite qpos)"
+    assert failed["min_pair_distance_m"] == "" and failed["n_agents"] == "4"
+    assert [r["status"] for r in rows] == ["ok", "failed", "ok"]
+    others = [r for r in rows if r["status"] == "ok"]
+    assert all(r["safe"] == "True" for r in others)  # 1 s of Case 2 keeps the team apart
+    assert (s["runs"], s["failed_runs"], s["safe_runs"]) == (3, 1, 2)
+    assert s["safe_rate"] == pytest.approx(2 / 3) and s["safe_rate_ci95"] == list(wilson_interval(2, 3))
+    assert s["min_pair_distance_m"]["min"] == min(float(r["min_pair_distance_m"]) for r in others)
+
+
+def test_a_worker_that_dies_stops_the_campaign_and_keeps_the_finished_runs(tmp_path, monkeypatch, capsys):
+    real = mjdmc.run.simulate
+
+    def killed(scenario, *args, **kwargs):  # e.g. the kernel's out-of-memory killer
+        if scenario.seed == 3:
+            os._exit(9)
+        return real(scenario, *args, **kwargs)
+
+    monkeypatch.setattr(mjdmc.run, "simulate", killed)
+    out = tmp_path / "c"
+    assert main(["campaign", CASE2, "--seeds", "1-4", "--duration", "1", "--jobs", "1", "--out", str(out),
+                 "--quiet"]) == 1
+    err = capsys.readouterr().err
+    assert len(err.splitlines()) == 1 and err.startswith("mjdmc: failed: a worker process died"), err
+    assert err.endswith(f'; kept 2 finished runs of 4 in {out} (summary.json: "interrupted": true)\n'), err
+    assert [r["seed"] for r in _rows(out)] == ["1", "2"]
+    s = _summary(out)
+    assert s["interrupted"] is True and s["stopped_by"].startswith("error: a worker process died")
+    assert (s["runs"], s["runs_planned"]) == (2, 4)
+
+
+def test_outputs_that_cannot_be_written_leave_the_finished_runs_in_the_stage(tmp_path, monkeypatch, capsys):
+    import errno
+
+    import mjdmc.apps.campaign
+
+    def full(path, payload):
+        raise OSError(errno.ENOSPC, "No space left on device", str(path))
+
+    monkeypatch.setattr(mjdmc.apps.campaign, "write_json", full)
+    out = tmp_path / "c"
+    assert main(["campaign", CASE2, "--seeds", "1-2", "--duration", "1", "--out", str(out), "--quiet"]) == 1
+    err = capsys.readouterr().err
+    (partial,) = tmp_path.glob(f".c.*/{PARTIAL}")
+    assert err == (f"mjdmc: failed: outputs: could not write {partial.parent / 'summary.json'} (No space left on "
+                   f"device); the 2 finished runs are in {partial}\n")
+    assert sorted(json.loads(line)["seed"] for line in partial.read_text().splitlines()) == [1, 2]
+    assert not out.exists()
+
+
+def test_a_sweep_flies_every_value_and_draws_the_rates(tmp_path):
+    out = tmp_path / "sweep"
+    assert main(["campaign", CASE2, "--seeds", "4-5", "--duration", "1", "--sweep",
+                 "avoidance.method=none,case2", "--out", str(out), "--quiet"]) == 0
+    rows, s = _rows(out), _summary(out)
+    assert [(r["sweep"], r["seed"]) for r in rows] == [("none", "4"), ("none", "5"), ("case2", "4"), ("case2", "5")]
+    assert s["sweep"]["key"] == "avoidance.method" and s["sweep"]["values"] == ["none", "case2"]
+    assert [(g["value"], g["runs"]) for g in s["sweep"]["groups"]] == [("none", 2), ("case2", 2)]
+    assert s["runs"] == 4
+    # the method really changed: Case 2's constraints cost solve time, flying without avoidance costs less
+    records = [json.loads(line) for line in (out / "runs.jsonl").read_text().splitlines()]
+    assert {r["metrics"]["last_constraint_active_s"] is None for r in records[:2]} == {True}
+    assert all(r["metrics"]["last_constraint_active_s"] is not None for r in records[2:])
+    assert (out / "safe_rate.png").stat().st_size > 10_000
+
+
+def test_a_scenario_sweep_flies_each_file(tmp_path):
+    out = tmp_path / "files"
+    assert main(["campaign", "--sweep", "scenario=thesis/case2,thesis/case4", "--seeds", "1", "--duration", "1",
+                 "--jobs", "2", "--out", str(out), "--quiet"]) == 0
+    rows, s = _rows(out), _summary(out)
+    assert [(r["sweep"], r["scenario"], r["n_agents"]) for r in rows] == [("thesis/case2", "case2", "4"),
+                                                                         ("thesis/case4", "case4", "3")]
+    assert s["scenario"] == ["case2", "case4"] and s["jobs"] == 2 and (out / "safe_rate.png").is_file()
+
+
+# -- bad input: one line, exit 2, before any run ----------------------------------------------------------------
+
+@pytest.mark.parametrize("args, message", [
+    (["--seeds", "5-2"], "--seeds: expected A-B with integers 0 <= A <= B (e.g. 1-20), got '5-2'"),
+    (["--seeds", "1-x"], "--seeds: expected A-B"),
+    (["--seeds", "1-3", "--jobs", "0"], "--jobs: expected a positive integer, got 0"),
+    (["--seeds", "1-3", "--backend", "spark"], "--backend: expected one of local, ray, got 'spark'"),
+    (["--seeds", "1-3", "--sweep", "avoidance.method="], "--sweep: expected KEY=V1,V2,... with at least one value"),
+    (["--seeds", "1-3", "--sweep", "avoidance.method"], "--sweep: expected KEY=V1,V2,... with at least one value"),
+    (["--seeds", "1-3", "--sweep", "avoidance.method=none,,case2"], "--sweep: expected KEY=V1,V2,..."),
+    (["--seeds", "1-3", "--sweep", "avoidance.method=none,case9"], "--sweep avoidance.method=case9: avoidance.method"),
+    (["--seeds", "1-3", "--sweep", "a=1", "--sweep", "b=2"], "--sweep: expected one KEY=V1,V2,..."),
+    (["--seeds", "1-3", "--sweep", "seed=1,2"], "--sweep seed: set by --seeds"),
+    (["--seeds", "1-3", "--set", "seed=4"], "--set seed=4: the campaign sets seed (--seeds)"),
+    (["--seeds", "1-3", "--set", "start_jitter=0.1"], "--set start_jitter=0.1: the campaign sets start_jitter"),
+    (["--seeds", "1-3", "--jitter", "-0.1"], "--jitter: expected a number of metres >= 0, got -0.1"),
+    (["--seeds", "1-3", "--duration", "0.07"], "duration: expected a whole number of control periods"),
+    (["--seeds", "1-3", "--ray-address", "auto"], "--ray-address: goes with --backend ray, got --backend local"),
+    (["--seeds", "1-3", "--set", "avoidance.safety_radius=-1"], "avoidance.safety_radius: expected a positive"),
+])
+def test_bad_campaign_input_is_one_line_before_any_run(tmp_path, monkeypatch, capsys, args, message):
+    def refuse(*a, **k):
+        raise AssertionError("simulated although the input is bad")
+
+    monkeypatch.setattr(mjdmc.run, "simulate", refuse)
+    monkeypatch.chdir(tmp_path)
+    before = snapshot(tmp_path)
+    assert main(["campaign", CASE2, *args, "--out", "o"]) == 2
+    err = capsys.readouterr().err
+    assert len(err.splitlines()) == 1 and err.startswith("mjdmc: error: ") and message in err, err
+    assert snapshot(tmp_path) == before
+
+
+def test_the_ray_backend_without_ray_names_the_extra(tmp_path, monkeypatch, capsys):
+    monkeypatch.setitem(sys.modules, "ray", None)  # `import ray` raises ImportError
+    monkeypatch.chdir(tmp_path)
+    assert main(["campaign", CASE2, "--seeds", "1-2", "--backend", "ray", "--out", "o"]) == 2
+    err = capsys.readouterr().err
+    assert len(err.splitlines()) == 1, err
+    assert err.startswith("mjdmc: error: --backend ray: the ray package is not installed") and "mjdmc[ray]" in err
+    assert not any(tmp_path.iterdir())
+
+
+def test_a_campaign_refuses_a_folder_it_did_not_write(tmp_path, capsys):
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "notes.txt").write_text("keep\n")
+    before = snapshot(tmp_path)
+    assert main(["campaign", CASE2, "--seeds", "1", "--duration", "1", "--out", str(mine)]) == 2
+    assert "is not an mjdmc output folder" in capsys.readouterr().err
+    assert snapshot(tmp_path) == before
+
+
+# -- interruption: the finished runs are kept ----------------------------------------------------------------
+
+@pytest.fixture
+def start():
+    """Start `mjdmc campaign thesis/case2 ARGS --out o` in its own session; whatever is left of it is killed."""
+    started = []
+
+    def launch(folder: Path, *args: str) -> subprocess.Popen:
+        env = dict(os.environ, MUJOCO_GL="disable")
+        proc = subprocess.Popen([sys.executable, "-m", "mjdmc.apps.cli", "campaign", CASE2, *args, "--out", "o"],
+                                cwd=folder, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                                start_new_session=True)
+        started.append(proc)
+        return proc
+
+    yield launch
+    for proc in started:
+        try:
+            os.killpg(proc.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+
+
+def _partial(folder: Path) -> list[Path]:
+    return list(folder.glob(f".o.*/{PARTIAL}"))
+
+
+def _wait_for(proc: subprocess.Popen, ready, what: str, timeout: float = 120) -> None:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if ready():
+            return
+        assert proc.poll() is None, proc.communicate()
+        time.sleep(0.05)
+    raise AssertionError(f"the campaign never {what}")
+
+
+def _no_process_left(proc: subprocess.Popen) -> bool:
+    """No process of the campaign's session (its workers) is alive any more."""
+    deadline = time.monotonic() + 10
+    while time.monotonic() < deadline:
+        try:
+            os.killpg(proc.pid, 0)
+        except ProcessLookupError:
+            return True
+        time.sleep(0.1)
+    return False
+
+
+@pytest.mark.parametrize("signum, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)], ids=["SIGINT", "SIGTERM"])
+def test_an_interrupted_campaign_keeps_its_finished_runs(tmp_path, start, signum, code):
+    proc = start(tmp_path, "--seeds", "1-20", "--duration", "2", "--jobs", "1")
+    _wait_for(proc, lambda: any(p.read_text().count("\n") >= 1 for p in _partial(tmp_path)), "finished a run")
+    finished = [json.loads(line)["seed"] for line in _partial(tmp_path)[0].read_text().splitlines()]
+    proc.send_signal(signum)
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == code, err
+    kept = _rows(tmp_path / "o")
+    n = len(kept)
+    assert err == (f"mjdmc: interrupted by {signal.Signals(signum).name}; kept {n} finished run{'s' * (n != 1)} of "
+                   f'20 in o (summary.json: "interrupted": true)\n')
+    assert 1 <= n < 20 and [int(r["seed"]) for r in kept][:len(finished)] == finished
+    assert [int(r["seed"]) for r in kept] == list(range(1, n + 1))  # one worker: the seeds in order
+    s = _summary(tmp_path / "o")
+    assert s["interrupted"] is True and s["stopped_by"] == signal.Signals(signum).name
+    assert (s["runs"], s["runs_planned"]) == (n, 20) and s["safe_runs"] == sum(r["safe"] == "True" for r in kept)
+    assert (tmp_path / "o" / "closest_approach.png").is_file() and not (tmp_path / "o" / PARTIAL).exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["o"]  # no stage left
+    assert _no_process_left(proc), "a worker outlived the campaign"
+
+
+def test_a_campaign_interrupted_before_any_run_finished_leaves_the_earlier_folder(tmp_path, start):
+    earlier = tmp_path / "o"
+    earlier.mkdir()
+    (earlier / MARKER).write_text("earlier\n")
+    (earlier / "summary.json").write_text("{}\n")
+    before = snapshot(tmp_path)
+    proc = start(tmp_path, "--seeds", "1-4", "--duration", "600", "--jobs", "2")
+    _wait_for(proc, lambda: bool(_partial(tmp_path)), "staged its folder")
+    time.sleep(1.0)  # the workers are flying their first runs
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130 and err == "mjdmc: interrupted by SIGINT; partial outputs removed\n", err
+    assert snapshot(tmp_path) == before
+    assert _no_process_left(proc), "a worker outlived the campaign"
+
+
+# -- Ray -----------------------------------------------------------------------------------------------------------
+
+@pytest.mark.ray
+def test_a_two_run_campaign_on_a_local_ray_instance(campaign3, tmp_path):
+    """Needs the ray package (the `test` extra installs it); starts a local Ray instance of one CPU (~5 s)."""
+    ray = pytest.importorskip("ray", reason="the Ray test needs the ray package: pip install -e '.[test]'")
+    from mjdmc.apps.campaign import run_campaign
+    from mjdmc.apps.campaign_backends import Backend
+
+    def mine(signum, frame):  # the caller's SIGTERM handler, which ray.init would replace
+        raise AssertionError("not called")
+
+    previous = signal.signal(signal.SIGTERM, mine)
+    try:
+        out = tmp_path / "ray"
+        outcome = run_campaign(CASE2, "1-2", out, duration=2.0, backend=Backend("ray", jobs=1), quiet=True)
+        assert signal.getsignal(signal.SIGTERM) is mine
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+    assert outcome.stopped is None and not ray.is_initialized()  # the instance it started is shut down
+    s = _summary(out)
+    assert s["backend"] == "ray" and s["jobs"] == 1 and (s["runs"], s["failed_runs"]) == (2, 0)
+    # Ray flies the same runs as local processes
+    assert [_physics(r) for r in _rows(out)] == [_physics(r) for r in _rows(campaign3)[:2]]
+    assert math.isfinite(float(_rows(out)[0]["wall_time_s"]))
+
+
+@pytest.mark.ray
+def test_a_ray_address_where_no_cluster_answers_is_one_line(tmp_path, monkeypatch, capsys):
+    """Needs the ray package; starts nothing (ray.init would retry for minutes: the address is checked first)."""
+    pytest.importorskip("ray", reason="needs the ray package: pip install -e '.[test]'")
+    import socket
+
+    with socket.socket() as s:  # a port where nothing listens
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    monkeypatch.chdir(tmp_path)
+    started = time.monotonic()
+    assert main(["campaign", CASE2, "--seeds", "1-2", "--backend", "ray", "--ray-address", f"127.0.0.1:{port}",
+                 "--out", "o"]) == 2
+    err = capsys.readouterr().err
+    assert len(err.splitlines()) == 1 and err.startswith(f"mjdmc: error: --ray-address 127.0.0.1:{port}: no Ray "
+                                                         f"cluster answers there"), err
+    assert time.monotonic() - started < 10 and not any(tmp_path.iterdir())
