@@ -10,11 +10,12 @@ export MUJOCO_GL ?= disable
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e '.[test]'
+	$(BIN)/python -m pip install --quiet -e '.[test,envs,video]'
 	touch $(STAMP)
 
+# the video needs EGL (or OSMesa): Debian's libegl1 libegl-mesa0 libgl1-mesa-dri (README, "Video")
 demo: $(STAMP)
-	$(BIN)/mjdmc run scenarios/thesis/case2.toml --out out/case2 --rerun out/case2.rrd --plots
+	$(BIN)/mjdmc run scenarios/thesis/case2.toml --out out/case2 --rerun out/case2.rrd --plots --video out/case2.mp4
 
 # every thesis scenario; regenerates docs/reproduction.md (+ figures, metrics)
 reproduce: $(STAMP)

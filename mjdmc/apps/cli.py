@@ -83,6 +83,11 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--connect", metavar="URL",
                      help="stream the run to a running Rerun viewer (e.g. rerun+http://127.0.0.1:9876/proxy)")
     run.add_argument("--plots", action="store_true", help="write the thesis' figure set (PNG) in the output folder")
+    run.add_argument("--video", type=_path, metavar="PATH.mp4",
+                     help="render the run headless into an MP4 video (MuJoCo's renderer on EGL, else OSMesa)")
+    run.add_argument("--video-fps", type=float, metavar="FPS",
+                     help="frames per second of --video (default one per control period: 20 at delta = 0.05 s)")
+    run.add_argument("--video-size", metavar="WxH", help="frame size of --video in pixels (default 640x480)")
     run.add_argument("--quiet", action="store_true", help="no progress bar or summary")
     rep = sub.add_parser("reproduce", help="fly every thesis scenario and write REPORT.md beside the thesis")
     rep.add_argument("--out", type=_path, default=Path("out") / "reproduction", help="output folder")
@@ -155,10 +160,14 @@ def _run(args) -> int:
     check_output_folder(out, protected=[source])
     if args.rerun is not None:
         check_output_file(args.rerun, ".rrd", "--rerun")
-        check_distinct(out, {"--rerun": args.rerun})
+    video_size = _check_video(args, scenario.control.sample_time)
+    files = {key: path for key, path in (("--rerun", args.rerun), ("--video", args.video)) if path is not None}
+    if files:
+        check_distinct(out, files)
     if args.connect is not None:
         check_connect_url(args.connect)
     staged = []
+    video = None
     try:
         with signals_deferred():  # a stage exists only once it is listed for removal
             folder = StagedFolder(out, protected=[source])
@@ -166,10 +175,18 @@ def _run(args) -> int:
             recording = StagedFile(args.rerun, "--rerun") if args.rerun is not None else None
             if recording is not None:
                 staged.append(recording)
+            video_file = StagedFile(args.video, "--video", suffix=".mp4") if args.video is not None else None
+            if video_file is not None:
+                staged.append(video_file)
         observers = []
         if recording is not None or args.spawn or args.connect is not None:
             observers.append(RerunObserver(RerunTarget(path=recording.tmp if recording else None, spawn=args.spawn,
                                                        connect=args.connect)))
+        if video_file is not None:
+            from mjdmc.apps.video import VideoObserver
+
+            video = VideoObserver(video_file.tmp, video_size, args.video_fps)
+            observers.append(video)
         steps = round(scenario.duration / scenario.control.sample_time)
         from tqdm import tqdm
 
@@ -182,6 +199,8 @@ def _run(args) -> int:
                     stage.commit()
     except BaseException:
         with signals_deferred():
+            if video is not None:
+                video.discard()
             for stage in staged:
                 stage.discard()
         raise
@@ -189,8 +208,28 @@ def _run(args) -> int:
         print(summary_table(result.metrics))
         print(f"wrote {out}/metrics.json, {out}/timeseries.npz, {out}/scenario.json"
               + (", figures *.png" if args.plots else "")
+              + (f", {args.video}" if args.video else "")
               + (f" and {args.rerun} (open with: {_rerun_viewer()} {args.rerun})" if args.rerun else ""))
     return 0
+
+
+def _check_video(args, control_period: float) -> tuple[int, int] | None:
+    """The --video options checked before anything is created (size, fps, file, encoder, GL backend):
+    the frame size, or None without --video."""
+    if args.video is None:
+        for option, value in (("--video-size", args.video_size), ("--video-fps", args.video_fps)):
+            if value is not None:
+                raise ConfigError(f"{option}: needs --video PATH.mp4")
+        return None
+    from mjdmc.apps.output import check_output_file
+    from mjdmc.apps.video import DEFAULT_SIZE, check_encoder, check_fps, gl_backend, parse_size
+
+    check_output_file(args.video, ".mp4", "--video")
+    size = parse_size(args.video_size) if args.video_size is not None else DEFAULT_SIZE
+    check_fps(args.video_fps, control_period)
+    check_encoder()
+    gl_backend()
+    return size
 
 
 def _rerun_viewer() -> str:

@@ -8,8 +8,9 @@ one renamed in, and only then is the old one removed, so one of them is
 always there.  Everything is checked when staging, before a simulation:
 the folder is not a file, not the current folder or one of its ancestors,
 does not contain a protected file (the scenario), and its parent can be
-created and written.  A recording (`StagedFile`) is staged the same way as
-`.NAME.XXXXXXXX.partial` beside its target.
+created and written.  A recording or a video (`StagedFile`) is staged the
+same way as `.NAME.XXXXXXXX.partial` beside its target, and replaces an
+existing file only if that is a file of its kind (`FILE_MAGIC`).
 """
 
 from __future__ import annotations
@@ -28,6 +29,8 @@ from mjdmc.errors import ConfigError, MjdmcError
 MARKER = ".mjdmc-output"
 MARKER_TEXT = "Written by mjdmc: the next run writing to this folder replaces it whole.\n"
 RRD_MAGIC = b"RRF"  # the first bytes of every Rerun recording (.rrd)
+#: what an existing output file must start with to be replaced, by suffix: (offset, bytes, what it is)
+FILE_MAGIC = {".rrd": (0, RRD_MAGIC, "a Rerun recording"), ".mp4": (4, b"ftyp", "an MP4 video")}
 
 
 def _inside(path: Path, folder: Path) -> bool:
@@ -158,21 +161,22 @@ class StagedFolder:
 
 
 def check_output_file(path: Path, suffix: str, key: str) -> Path:
-    """`path` resolved, if it may be (over)written by a recording: it ends in `suffix` and is absent
-    or an earlier recording; else a one-line ConfigError."""
+    """`path` resolved, if it may be (over)written by a recording or a video: it ends in `suffix`
+    (one of `FILE_MAGIC`) and is absent or a file of that kind; else a one-line ConfigError."""
     given = Path(path)
     if str(path) == "" or given.suffix != suffix or given.name == suffix:
         raise ConfigError(f"{key}: expected a file name ending in {suffix}, got {str(path)!r}")
     if given.is_dir():
         raise ConfigError(f"{key} {given}: is a folder; expected a {suffix} file")
     if given.exists():
+        offset, magic, kind = FILE_MAGIC[suffix]
         try:
             with open(given, "rb") as f:
-                head = f.read(len(RRD_MAGIC))
+                head = f.read(offset + len(magic))[offset:]
         except OSError as err:
             raise ConfigError(f"{key} {given}: cannot be read to check it ({err.strerror or err})") from None
-        if head != RRD_MAGIC:
-            raise ConfigError(f"{key} {given}: exists and is not a Rerun recording, so it is not replaced")
+        if head != magic:
+            raise ConfigError(f"{key} {given}: exists and is not {kind}, so it is not replaced")
     return given.resolve()
 
 

@@ -103,6 +103,26 @@ class DmcTeam:
                 command[i] = self._step(np.array([i]), time_now, states.take(slice(i, i + 1)), sent)[0]
         return command
 
+    def step_agents(self, time_now: float, states: AgentStates, agents, sent: Broadcasts | None = None) -> np.ndarray:
+        """(A, 4) axis inputs of the agents `agents` only (team indices, increasing), each from its
+        own state and inbox, as `compute` computes them for the whole team.
+
+        `states` holds every agent's state (N rows); `sent` what every agent sends this step
+        (default `broadcasts(time_now, states)`: a caller that flies some agents by other means
+        puts their messages in it).  The other agents' DMC state does not advance, and their
+        rows of `telemetry()` keep their last values."""
+        agents = np.asarray(agents, dtype=int).reshape(-1)
+        if sent is None:
+            sent = self.broadcasts(time_now, states)
+        for counter in self._counters.values():
+            counter[:] = 0
+        if self.config.engine == "batched":
+            return self._step(agents, time_now, states.take(agents), sent)
+        command = np.empty((len(agents), 4))
+        for k, i in enumerate(agents):
+            command[k] = self._step(agents[k:k + 1], time_now, states.take(slice(i, i + 1)), sent)[0]
+        return command
+
     def telemetry(self) -> StepTelemetry:
         """The last step's telemetry (arrays valid until the next `compute`)."""
         return StepTelemetry(solve_time=self._solve_time, constraint_active=self._active, desired=self.desired,

@@ -1,0 +1,20 @@
+"""The optional packages of `mjdmc.envs` (the extra `envs`), imported once with a one-line error."""
+
+from __future__ import annotations
+
+from mjdmc.errors import MjdmcError
+
+
+class MissingExtra(MjdmcError, ImportError):
+    """An optional dependency is not installed: the message names the extra that brings it."""
+
+
+try:
+    import gymnasium
+    from gymnasium.spaces import Box
+    from pettingzoo import ParallelEnv
+except ImportError as err:  # pragma: no cover - the test extra installs them
+    raise MissingExtra(f"mjdmc.envs needs pettingzoo and gymnasium ({err}); install them with "
+                       f"pip install 'mjdmc[envs]'") from None
+
+__all__ = ["Box", "MissingExtra", "ParallelEnv", "gymnasium"]

@@ -1,0 +1,68 @@
+"""Mixed teams: some agents fly by our DMC inside the environment's step, the others by the caller.
+
+The DMC agents are one `DmcTeam` (built as for `mjdmc run`) that steps only them
+(`DmcTeam.step_agents`), each from its own state and its inbox; the inboxes are built from what
+every agent sends, the caller's agents included.  A caller's agent sends what the DMC agents
+send, position [m] and yaw [rad] from the plant, and for the fields that only a DMC agent has:
+- information state (the "information_state" reading of (4.3)): its (x, y, psi);
+- predicted trajectory (rules that want the senders' predictions): its position held over the
+  horizon.
+With every agent driven by DMC this is exactly `mjdmc.run.simulate`'s team (test).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from mjdmc.control.multiagent.network import Broadcasts
+from mjdmc.control.multiagent.team import DmcTeam, dmc_controller
+from mjdmc.control.protocol import StepTelemetry
+from mjdmc.plant.scene import Scene
+from mjdmc.plant.state import AgentStates
+from mjdmc.scenario import Scenario
+
+
+def held_messages(sent: Broadcasts, agents: np.ndarray, position: np.ndarray, yaw: np.ndarray) -> Broadcasts:
+    """`sent` with the messages of the agents `agents` (team indices) replaced by what an agent
+    that is not a DMC agent sends: `position` (A, 3) [m] and `yaw` (A,) [rad], its (x, y, psi) as
+    information state and its position held over the horizon as prediction."""
+    if len(agents) == 0:
+        return sent
+    pos, psi = sent.position.copy(), sent.yaw.copy()
+    pos[agents], psi[agents] = position, yaw
+    information, prediction = sent.information, sent.prediction
+    if information is not None:
+        information = information.copy()
+        information[agents] = np.column_stack([position[:, :2], yaw])
+    if prediction is not None:
+        prediction = prediction.copy()
+        prediction[agents] = position[:, :, None]
+    return dataclasses.replace(sent, position=pos, yaw=psi, information=information, prediction=prediction)
+
+
+class DmcAgents:
+    """The agents `dmc` (team indices) of a scenario flown by DMC among agents flown by others."""
+
+    def __init__(self, scenario: Scenario, scene: Scene, dmc: np.ndarray):
+        self.team: DmcTeam = dmc_controller(scenario, scene)
+        self.dmc = np.asarray(dmc, dtype=int)
+        self.others = np.setdiff1d(np.arange(scene.n_agents), self.dmc)
+
+    def commands(self, time: float, states: AgentStates) -> np.ndarray:
+        """(D, 4) axis inputs of the DMC agents this control step."""
+        sent = self.team.broadcasts(time, states)
+        sent = held_messages(sent, self.others, states.position[self.others], states.euler[self.others, 2])
+        return self.team.step_agents(time, states, self.dmc, sent)
+
+    def telemetry(self) -> StepTelemetry:
+        """The last step's telemetry over the team: NaN (solve time, desired) or False for the others."""
+        report = self.team.telemetry()
+        solve_time, desired = report.solve_time.copy(), report.desired.copy()
+        solve_time[self.others] = np.nan
+        desired[self.others] = np.nan
+        active = report.constraint_active.copy()
+        active[self.others] = False
+        return StepTelemetry(solve_time=solve_time, constraint_active=active, desired=desired,
+                             predictions=report.predictions, counters=report.counters)

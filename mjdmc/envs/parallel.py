@@ -1,0 +1,298 @@
+"""A PettingZoo `ParallelEnv` over a scenario's scene and plant (docs/envs.md).
+
+One `step` is one control period delta of the scenario: every caller agent's action and every DMC
+agent's command (`mjdmc.envs.mixed`) are held over it, and the plant integrates it in whole
+physics steps (`Plant.apply` / `Plant.advance`, the same calls as `mjdmc.sim.loop.fly`, with the
+same contact and distance monitors).  Observations: `mjdmc.envs.observation`; actions:
+`mjdmc.envs.actions`; rewards: `mjdmc.envs.reward`.
+
+An episode ends for every agent at once: terminated by a MuJoCo contact (quad-quad or
+quad-obstacle, not the ground) or a flip (|roll| or |pitch| > pi/2 of any agent, DMC agents
+included), truncated at the scenario's duration.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time as clock
+from collections.abc import Mapping
+from pathlib import Path
+
+import numpy as np
+
+from mjdmc.envs.actions import action_space, axis_inputs_of_forces, check_action, clip_actions
+from mjdmc.envs.agents import agent_indices, agent_names
+from mjdmc.envs.dependencies import ParallelEnv
+from mjdmc.envs.mixed import DmcAgents
+from mjdmc.envs.observation import ObservationLayout
+from mjdmc.envs.reward import RewardFunction, StepOutcome, formation_reward
+from mjdmc.errors import ConfigError, MjdmcError
+from mjdmc.control.protocol import StepTelemetry
+from mjdmc.plant.quad import load_quad_params
+from mjdmc.plant.scene import SceneConfig, build_scene
+from mjdmc.plant.state import AgentStates
+from mjdmc.run import TelemetryLog
+from mjdmc.scenario import Scenario, load_scenario
+from mjdmc.sim.loop import Trajectory, whole_periods
+from mjdmc.sim.metrics import flipped_agents, formation_error, summarise
+from mjdmc.sim.plant import make_plant
+
+FLIP_ANGLE = np.pi / 2  # [rad] |roll| or |pitch| beyond it: the body turned upside down
+
+
+def as_scenario(scenario: Scenario | str | Path) -> Scenario:
+    """A `Scenario`, or one read by `load_scenario` from a path or a shipped name (`thesis/case2`)."""
+    return scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
+
+
+class MjdmcParallelEnv(ParallelEnv):
+    """A scenario's agents q1 ... qN as a PettingZoo parallel environment; those in `dmc_agents`
+    fly by our DMC inside `step` and are not among `agents`.
+
+    Attributes:
+        scenario: the scenario (its `seed` replaced by each episode's seed when flown).
+        action_kind: "axis" or "rotor" (`mjdmc.envs.actions`).
+        team_agents: the names of all N agents; `dmc_agents`: those flown by DMC.
+        possible_agents, agents: the caller's agents (`agents` is empty once the episode ended).
+        layout: the observation layout (`mjdmc.envs.observation.ObservationLayout`).
+        formation_offsets: (N, 2) slot offsets [m]; altitudes: (N,) z_d [m].
+        steps: control steps per episode (duration / delta).
+    """
+
+    metadata = {"name": "mjdmc_v0", "render_modes": [], "is_parallelizable": True}
+
+    def __init__(self, scenario: Scenario | str | Path, action: str = "axis", dmc_agents=(),
+                 reward: RewardFunction | None = None):
+        self.scenario = scenario = as_scenario(scenario)
+        n = len(scenario.starts)
+        self.action_kind = check_action(action, scenario.plant)
+        if reward is not None and not callable(reward):
+            raise ConfigError(f"reward: expected a callable reward(outcome) -> {{agent: float}}, got {reward!r:.60}")
+        self.reward_function = reward if reward is not None else formation_reward
+        self._dmc = agent_indices(dmc_agents, n, "dmc_agents")
+        self._own = np.setdiff1d(np.arange(n), self._dmc)
+        self.team_agents = tuple(agent_names(n))
+        self.dmc_agents = [self.team_agents[i] for i in self._dmc]
+        self.possible_agents = [self.team_agents[i] for i in self._own]
+        self.agents: list[str] = []
+        self.steps = whole_periods(scenario.duration, scenario.control.sample_time)
+        if not self.steps:
+            raise ConfigError(f"duration: expected a whole number (>= 1) of control periods of "
+                              f"{scenario.control.sample_time} s, got {scenario.duration}")
+        self.layout = ObservationLayout.of_graph(scenario.adjacency)
+        self.quad = load_quad_params()
+        self.formation_offsets = scenario.formation.slot_offsets(n)
+        self.altitudes = scenario.formation.altitudes(n)
+        self._index = {name: i for i, name in enumerate(self.team_agents)}
+        obs_space = {a: self.layout.space(wrapped_angles=scenario.plant == "mujoco") for a in self.possible_agents}
+        act_space = {a: action_space(self.action_kind, scenario.control.limits, self.quad)
+                     for a in self.possible_agents}
+        self.observation_spaces, self.action_spaces = obs_space, act_space
+        self._rng = np.random.default_rng(scenario.seed)
+        self._episodes = 0
+        self._plant = None
+        self.flown: Scenario | None = None
+
+    # -- the PettingZoo API ----------------------------------------------------------------
+    def observation_space(self, agent: str):
+        return self.observation_spaces[agent]
+
+    def action_space(self, agent: str):
+        return self.action_spaces[agent]
+
+    def reset(self, seed: int | None = None, options: dict | None = None):
+        """Start an episode: a new scene and plant, the scenario's starts (jittered by the episode's
+        seed when `start_jitter` > 0).  The episode's seed: `seed`; without one, the scenario's
+        seed for the first episode, then one drawn from the generator of the last seed given
+        (deterministic).  `options` is not used."""
+        if seed is not None:
+            if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+                raise ConfigError(f"seed: expected an integer >= 0, got {seed!r:.40}")
+            self._rng = np.random.default_rng(int(seed))
+            episode_seed = int(seed)
+        elif self._episodes == 0:
+            episode_seed = self.scenario.seed
+        else:
+            episode_seed = int(self._rng.integers(2 ** 31 - 1))
+        self._episodes += 1
+        self.flown = flown = dataclasses.replace(self.scenario, seed=episode_seed)
+        self.scene = scene = build_scene(SceneConfig(starts=flown.flown_starts(), obstacles=flown.obstacles,
+                                                     timestep=flown.timestep,
+                                                     safety_radius=flown.avoidance.safety_radius))
+        self.safety_distance = 2 * flown.avoidance.safety_radius
+        self._plant = make_plant(flown.plant, scene, control_period=flown.control.sample_time,
+                                 safety_distance=self.safety_distance)
+        self._dmc_team = DmcAgents(flown, scene, self._dmc) if len(self._dmc) else None
+        self._states = self._plant.observe()
+        self._count = 0
+        self._over = False
+        self._log = Trajectory()
+        self._telemetry = TelemetryLog(scene.n_agents)
+        self._wall = 0.0
+        self.agents = list(self.possible_agents)
+        observations = {a: self.layout.observe(self._index[a], self._states) for a in self.agents}
+        return observations, {a: self._progress() for a in self.agents}
+
+    def step(self, actions: Mapping[str, np.ndarray]):
+        """Fly one control period with the caller agents' `actions` ({agent: (4,) action})."""
+        if self._plant is None:
+            raise MjdmcError("step: call reset() first")
+        if self._over:
+            raise MjdmcError("step: the episode is over (terminated or truncated); call reset()")
+        tic = clock.perf_counter()
+        own, out_of_range = self._caller_actions(actions)
+        plant, states = self._plant, self._states
+        now = plant.time
+        u = np.zeros((len(self.team_agents), 4))
+        telemetry = StepTelemetry()
+        if self._dmc_team is not None:
+            u[self._dmc] = self._dmc_team.commands(now, states)
+            telemetry = self._dmc_team.telemetry()
+        rotor = self.action_kind == "rotor"
+        if len(self._own):
+            u[self._own] = axis_inputs_of_forces(own, states.take(self._own), self.quad) if rotor else own
+        mix = plant.apply(u, states)
+        forces = mix.forces
+        if rotor and len(self._own):  # the caller's forces go to the motors as they are
+            forces = forces.copy()
+            forces[self._own] = own
+            plant.apply_rotor_forces(forces)
+            plant.saturated_rotor_commands += out_of_range - int(mix.saturated[self._own].sum())
+        self._record(now, states, u, forces, telemetry)
+        contacts = plant.contacts.counts
+        touched = contacts.quad_steps + contacts.obstacle_steps
+        plant.advance()
+        self._count += 1
+        self._states = states = plant.observe()
+        contact = contacts.quad_steps + contacts.obstacle_steps > touched
+        flipped = np.abs(states.euler[:, :2]).max(axis=1) > FLIP_ANGLE
+        terminated = bool(contact or flipped.any())
+        truncated = self._count >= self.steps
+        outcome = StepOutcome(time=plant.time, agents=self.team_agents, states=states,
+                              formation_error=float(formation_error(states.position[None], self.formation_offsets,
+                                                                    self.altitudes)[0]),
+                              pair_distances=_pair_distances(states.position), safety_distance=self.safety_distance,
+                              contact=contact, flipped=flipped, terminated=terminated,
+                              steps_left=self.steps - self._count)
+        rewards = self._rewards(outcome)
+        live = self.agents
+        observations = {a: self.layout.observe(self._index[a], states) for a in live}
+        self._wall += clock.perf_counter() - tic
+        infos = {a: self._progress() for a in live}
+        if terminated or truncated:
+            self._over = True
+            final = self.metrics()
+            for a in live:
+                infos[a]["metrics"] = dict(final)
+            self.agents = []
+        return (observations, rewards, {a: terminated for a in live}, {a: truncated for a in live}, infos)
+
+    def close(self) -> None:
+        self._plant = None
+        self.agents = []
+
+    # -- what the environment tells besides the API --------------------------------------
+    @property
+    def time(self) -> float:
+        """Simulated time of the episode [s]."""
+        return 0.0 if self._plant is None else self._plant.time
+
+    def message_senders(self, agent: str) -> list[str]:
+        """The agents whose messages fill `agent`'s message slots, in slot order."""
+        return [self.team_agents[j] for j in self.layout.senders[self._index[agent]]]
+
+    def trajectory(self) -> dict[str, np.ndarray]:
+        """The episode's time series so far, with the arrays and meaning of `mjdmc.run.RunResult.trajectory`
+        (one row per step flown; the caller's agents' solve time and desired position are NaN; in
+        rotor mode their `inputs` are the axis inputs equivalent to their forces)."""
+        traj = self._log.arrays()
+        traj.update(self._telemetry.arrays())
+        return traj
+
+    def metrics(self) -> dict:
+        """The episode's metrics so far (`mjdmc.sim.metrics.summarise`; solve times over the DMC agents;
+        `wall_time_s` the time spent in `step`)."""
+        if self._plant is None or self._count == 0:
+            raise MjdmcError("metrics: no step flown yet")
+        traj = self.trajectory()
+        traj["solve_time"] = traj["solve_time"][:, self._dmc]
+        flown = self.flown
+        metrics = summarise(flown.name, traj, self._plant, self.formation_offsets, self.altitudes, self._wall,
+                            self._telemetry.counters())
+        metrics.update(controller="env", action=self.action_kind, dmc_agents=list(self.dmc_agents),
+                       caller_agents=list(self.possible_agents), seed=flown.seed, start_jitter_m=flown.start_jitter)
+        return metrics
+
+    # -- helpers ---------------------------------------------------------------------------
+    def _caller_actions(self, actions) -> tuple[np.ndarray, int]:
+        """(A, 4) the live caller agents' actions in team order, clipped to their Box, and how many
+        entries were outside it; a one-line ConfigError for a missing, unknown or malformed action."""
+        if not isinstance(actions, Mapping):
+            raise ConfigError(f"actions: expected a dict {{agent: action}}, got {type(actions).__name__}")
+        for name in actions:
+            if name not in self.agents:
+                raise ConfigError(f"actions.{name!s:.20}: not a live agent of this environment "
+                                  f"(expected keys among {self.agents})")
+        rows = []
+        for i in self._own:
+            name = self.team_agents[i]
+            if name not in actions:
+                raise ConfigError(f"actions.{name}: missing (every live agent acts each step)")
+            value = np.asarray(actions[name], dtype=float)
+            if value.shape != (4,) or not np.all(np.isfinite(value)):
+                raise ConfigError(f"actions.{name}: expected 4 finite numbers, got {actions[name]!r:.60}")
+            rows.append(value)
+        if not rows:
+            return np.zeros((0, 4)), 0
+        space = self.action_spaces[self.possible_agents[0]]
+        return clip_actions(space, np.array(rows))
+
+    def _record(self, now: float, states: AgentStates, u: np.ndarray, forces: np.ndarray,
+                telemetry: StepTelemetry) -> None:
+        log = self._log
+        log.time.append(now)
+        log.position.append(states.position)
+        log.velocity.append(states.velocity)
+        log.euler.append(states.euler)
+        log.inputs.append(u)
+        log.rotor_forces.append(forces)
+        self._telemetry.append(telemetry)
+
+    def _rewards(self, outcome: StepOutcome) -> dict[str, float]:
+        given = self.reward_function(outcome)
+        rewards = {}
+        for name in self.agents:
+            if isinstance(given, Mapping):
+                if name not in given:
+                    raise ConfigError(f"reward: returned no reward for {name}")
+                rewards[name] = float(given[name])
+            else:
+                rewards[name] = float(np.asarray(given)[self._index[name]])
+        return rewards
+
+    def _progress(self) -> dict:
+        """The run's metrics so far that cost nothing to keep (infos of every step)."""
+        plant, states = self._plant, self._states
+        dist, contacts = plant.distances, plant.contacts.counts
+        return {"time_s": plant.time,
+                "formation_error_m": float(formation_error(states.position[None], self.formation_offsets,
+                                                           self.altitudes)[0]),
+                "min_pair_distance_m": dist.min_pair_distance if dist.min_pair else None,
+                "safety_violation_s": dist.safety_violation_time,
+                "quad_contacts": contacts.quad_steps, "obstacle_contacts": contacts.obstacle_steps,
+                "flipped_agents": flipped_agents(states.euler[None])}
+
+
+def _pair_distances(position: np.ndarray) -> np.ndarray:
+    """(N, N) centre distances [m], inf on the diagonal."""
+    d = np.linalg.norm(position[:, None] - position[None], axis=-1)
+    np.fill_diagonal(d, np.inf)
+    return d
+
+
+def parallel_env(scenario: Scenario | str | Path, action: str = "axis", dmc_agents=(),
+                 reward: RewardFunction | None = None) -> MjdmcParallelEnv:
+    """The PettingZoo parallel environment of `scenario` (a `Scenario`, a path or a shipped name):
+    `action` "axis" or "rotor", the agents `dmc_agents` flown by our DMC, `reward` a callable
+    replacing `mjdmc.envs.reward.formation_reward`."""
+    return MjdmcParallelEnv(scenario, action=action, dmc_agents=dmc_agents, reward=reward)
