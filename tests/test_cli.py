@@ -28,3 +28,32 @@ def test_list_names_what_a_scenario_can_name(capsys):
     assert "case2" in out.split("avoidance.method:")[1].splitlines()[0]
     assert "dmc" in out.split("controller:")[1].splitlines()[0]
     assert "nonlinear" in out.split("plant:")[1]
+
+
+def test_a_simulation_error_exits_1_with_one_line_and_leaves_no_output(tmp_path, capsys, monkeypatch):
+    """MuJoCo's instability (forced here in the third control period, while the run is recorded)
+    stops the run: exit 1, one line on stderr, neither the output folder nor the recording left."""
+    import gc
+
+    from mjdmc.errors import SimulationError
+    from mjdmc.sim.stepping import Simulation
+
+    real = Simulation.advance
+    periods = []
+
+    def unstable(self):
+        periods.append(self.time)
+        if len(periods) == 3:
+            raise SimulationError(f"physics unstable in the control period from t = {self.time:.3f} s (forced)")
+        real(self)
+
+    monkeypatch.setattr(Simulation, "advance", unstable)
+    scenario = os.path.join(os.path.dirname(__file__), "..", "scenarios", "thesis", "case2.toml")
+    out, rrd = tmp_path / "run", tmp_path / "rec" / "run.rrd"
+    code = main(["run", scenario, "--out", str(out), "--rerun", str(rrd), "--duration", "1", "--quiet"])
+    gc.collect()  # a recording stream left open would write its file now
+    captured = capsys.readouterr()
+    assert code == 1
+    assert captured.err == "mjdmc: failed: physics unstable in the control period from t = 0.100 s (forced)\n"
+    assert captured.out == ""
+    assert list(tmp_path.rglob("*")) == [], list(tmp_path.rglob("*"))

@@ -216,3 +216,52 @@ def test_desired_position_readings_converge_for_every_topology(name, reading):
     assert _formation_error(x, offsets) < 1e-6
     for root in np.flatnonzero(a.sum(1) == 0):
         np.testing.assert_allclose(x[root], start[root])
+
+
+def test_correction_starts_the_prediction_at_the_measurement():
+    """(4.14) with a measured offset: the corrected prediction of each stepped agent starts at its
+    measurement and keeps its shape (the whole vector moves by the error); other agents are untouched."""
+    rng = np.random.default_rng(5)
+    pred = FreeResponses(np.ones((4, 6)), np.zeros((3, 4)))
+    pred.values[:] = rng.normal(size=pred.values.shape)
+    before = pred.values.copy()
+    agents = np.array([0, 2])
+    measured = rng.normal(size=(2, 4))
+    error = pred.correct(agents, measured)
+    np.testing.assert_allclose(error, measured - before[agents, :, 0], rtol=0, atol=1e-15)
+    np.testing.assert_allclose(pred.values[agents, :, 0], measured, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(pred.values[agents] - before[agents], np.repeat(error[:, :, None], 7, axis=2),
+                               rtol=0, atol=1e-14)
+    np.testing.assert_array_equal(pred.values[1], before[1])
+
+
+class Disturbed:
+    """A team whose commands reach the plant with a constant input disturbance added."""
+
+    def __init__(self, team, disturbance: np.ndarray):
+        self.team, self.disturbance = team, disturbance
+
+    def compute(self, time: float, states) -> np.ndarray:
+        return self.team.compute(time, states) + self.disturbance
+
+    def telemetry(self):
+        return self.team.telemetry()
+
+
+def test_a_constant_input_disturbance_is_rejected_on_the_linear_plant():
+    """The correction (4.14) is the DMC's integral action: an agent holding its start under a constant
+    input disturbance on every axis returns to it (without the correction it settles metres away)."""
+    from pathlib import Path
+
+    from mjdmc.control.multiagent.team import build_team
+    from mjdmc.plant.quad import load_quad_params
+    from mjdmc.run import load_scenario, simulate
+
+    scenario = load_scenario(Path(__file__).parent / "data" / "hover.toml")
+    team = build_team(np.array(scenario.starts), np.array(scenario.adjacency), scenario.formation,
+                      scenario.control, load_quad_params())
+    result = simulate(scenario, controller=Disturbed(team, np.array([[0.3, -0.3, 2.0, 0.2]])))
+    traj = result.trajectory
+    error = np.column_stack([traj["position"][:, 0] - scenario.starts[0][:3], traj["euler"][:, 0, 2]])
+    assert np.abs(error[len(error) // 4]).max() > 0.2  # the disturbance did push the agent off
+    np.testing.assert_allclose(error[-1], 0.0, rtol=0, atol=5e-3)

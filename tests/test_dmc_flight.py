@@ -55,9 +55,9 @@ def test_solve_times_are_recorded_for_every_axis_and_step(baseline):
     metrics, traj, team = baseline
     assert traj["solve_time"].shape == traj["inputs"].shape  # (T, N, 4)
     assert np.all(traj["solve_time"] > 0)
-    for axis in AXES:
-        stats = metrics["solve_time_ms"][axis]
-        assert 0 < stats["p50"] <= stats["p99"]
+    # the run's statistics are of its own samples, in ms (their definition: tests/test_metrics.py)
+    for k, axis in enumerate(AXES):
+        assert metrics["solve_time_ms"][axis]["mean"] == pytest.approx(traj["solve_time"][:, :, k].mean() * 1e3)
 
 
 def test_spanning_tree_root_holds_and_the_others_form_the_ring_around_it():

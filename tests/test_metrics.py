@@ -2,7 +2,9 @@
 
 import numpy as np
 
-from mjdmc.sim.metrics import flipped_agents, last_constraint_time
+import pytest
+
+from mjdmc.sim.metrics import consensus_time, flipped_agents, formation_error, last_constraint_time, solve_time_stats
 
 
 def test_flipped_agents_are_reported():
@@ -19,3 +21,43 @@ def test_last_constraint_time():
     assert last_constraint_time(traj) is None
     active[2, 1, 0] = True
     assert last_constraint_time(traj) == 0.1
+
+
+def test_consensus_time_is_the_start_of_the_last_stay_in_the_band():
+    time = np.arange(8) * 0.5
+    # leaves the band at t = 1.5 and re-enters at t = 2.5: the consensus time is the re-entry
+    error = np.array([0.3, 0.04, 0.05, 0.2, 0.06, 0.01, 0.0, 0.05])
+    assert consensus_time(time, error, tolerance=0.05) == 2.5
+    assert consensus_time(time, np.full(8, 0.01), tolerance=0.05) == 0.0  # in the band from the start
+    ends_outside = error.copy()
+    ends_outside[-1] = 0.051
+    assert consensus_time(time, ends_outside, tolerance=0.05) is None
+    assert consensus_time(time, error, tolerance=0.1) == 2.0  # a wider band is entered earlier
+
+
+def test_formation_error_is_the_worst_agents_offset_from_its_slot_about_the_team_centre():
+    offsets = np.array([[0.0, 0.0], [4.0, 0.0], [0.0, 3.0]])
+    altitudes = np.array([5.0, 5.0, 7.0])
+    formed = np.column_stack([offsets + [10.0, -2.0], altitudes])  # the formation, translated
+    position = np.stack([formed, formed.copy(), formed.copy()])
+    position[1, 1, 0] += 0.3  # agent 2 0.3 m off in x: the centre moves by 0.1, agent 2 is 0.2 off
+    position[2, 2, 2] -= 0.5  # agent 3 0.5 m low
+    error = formation_error(position, offsets, altitudes)
+    np.testing.assert_allclose(error, [0.0, 0.2, 0.5], rtol=0, atol=1e-12)
+    rotated = formed.copy()
+    rotated[:, :2] = formed[:, :2] @ np.array([[0.0, -1.0], [1.0, 0.0]])  # the shape turned by 90 degrees
+    assert formation_error(rotated[None], offsets, altitudes)[0] > 1.0  # slots are not rotation invariant
+
+
+def test_solve_time_statistics_per_axis_in_milliseconds():
+    samples = np.zeros((100, 2, 4))
+    samples[:, 0, :] = (np.arange(100) * 1e-3)[:, None]  # agent 1: 0..99 ms
+    samples[:, 1, :] = 0.5  # agent 2: 500 ms
+    samples[:, :, 3] *= 2  # psi twice as long
+    stats = solve_time_stats(samples)
+    assert list(stats) == ["x", "y", "z", "psi"]
+    assert stats["x"]["mean"] == pytest.approx((49.5 + 500) / 2)
+    assert stats["x"]["p50"] == pytest.approx(99.0 + 0.5 * (500 - 99.0))  # between 99 ms and 500 ms
+    assert stats["y"]["p99"] == pytest.approx(500.0)
+    assert stats["psi"]["mean"] == pytest.approx(549.5)
+    assert solve_time_stats(np.full((3, 2, 4), np.nan)) is None

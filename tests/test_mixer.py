@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from mjdmc.plant.actuation import Actuation, euler_to_body, euler_to_body_dot
+from mjdmc.plant.actuation import Actuation, euler_to_body
 from mjdmc.plant.mixer import Mixer
 from mjdmc.plant.state import AgentStates, body_rates_to_euler_rates
 
@@ -59,16 +59,67 @@ def test_normalised_inputs_become_inertia_times_acceleration(quad):
     assert wrench[0, 2] == pytest.approx(0.5 * quad.inertia[1, 1])  # pitch: theta_ddot = u_x
 
 
-def test_coriolis_compensation_is_the_3_17_term_in_body_frame(quad):
-    euler, rates = np.array([[0.1, -0.05, 0.3]]), np.array([[0.3, -0.2, 1.0]])
-    states = _states(euler=euler, rates=rates)
-    plain = Actuation(quad, coriolis=False).body_wrench(np.zeros((1, 4)), states)
-    comp = Actuation(quad, coriolis=True).body_wrench(np.zeros((1, 4)), states)
-    np.testing.assert_allclose(plain[0, 1:], 0.0)
-    nu = rates[0]
-    expected = quad.inertia @ euler_to_body_dot(euler, states.euler_rates)[0] + np.cross(nu, quad.inertia @ nu)
-    np.testing.assert_allclose(comp[0, 1:], expected, atol=1e-12)
-    # at level attitude with a pure yaw rate, the compensation vanishes (no gyroscopic coupling)
+def _euler_to_quat(euler: np.ndarray) -> np.ndarray:
+    """Z-Y-X Euler angles -> MuJoCo quaternion (w, x, y, z), composed by MuJoCo itself."""
+    import mujoco
+
+    q, tmp = np.zeros(4), np.zeros(4)
+    qz, qy, qx = np.zeros(4), np.zeros(4), np.zeros(4)
+    mujoco.mju_axisAngle2Quat(qz, np.array([0.0, 0.0, 1.0]), euler[2])
+    mujoco.mju_axisAngle2Quat(qy, np.array([0.0, 1.0, 0.0]), euler[1])
+    mujoco.mju_axisAngle2Quat(qx, np.array([1.0, 0.0, 0.0]), euler[0])
+    mujoco.mju_mulQuat(tmp, qz, qy)
+    mujoco.mju_mulQuat(q, tmp, qx)
+    return q
+
+
+def _euler_accelerations_in_mujoco(quad_inputs: np.ndarray, euler: np.ndarray, body_rates: np.ndarray,
+                                   coriolis: bool) -> tuple[np.ndarray, np.ndarray]:
+    """One quad in MuJoCo at attitude `euler`, spinning at `body_rates`, driven by the rotor forces the
+    actuation computes for `quad_inputs`: (measured, commanded) Euler accelerations [rad/s^2].
+
+    Measured: finite difference over one MuJoCo step of h = 1e-6 s of the Euler rates that MuJoCo's
+    own body rates give ((3.7), `StateReader`); commanded: (phi_ddot, theta_ddot) of the tilt inputs
+    (`heading_accelerations`) and psi_ddot = u_psi."""
+    import mujoco
+
+    from mjdmc.plant.scene import SceneConfig, build_scene
+    from mjdmc.plant.state import StateReader
+    from mjdmc.plant.tilt import heading_accelerations
+
+    h = 1e-6
+    scene = build_scene(SceneConfig(starts=((0.0, 0.0, 5.0, 0.0),), timestep=h))
+    model, data = scene.model, scene.data
+    a, v = scene.qpos_adr[0], scene.qvel_adr[0]
+    data.qpos[a + 3:a + 7] = _euler_to_quat(euler)
+    data.qvel[v + 3:v + 6] = body_rates  # a free joint's angular velocity is in the body frame
+    mujoco.mj_forward(model, data)
+    reader = StateReader(scene)
+    before = reader.read()
+    mix = Actuation(scene.quad, coriolis=coriolis).rotor_forces(quad_inputs, before)
+    assert not mix.saturated.any()
+    data.ctrl[scene.actuator_ids.reshape(-1)] = mix.forces.reshape(-1)
+    mujoco.mj_step(model, data)
+    measured = (reader.read().euler_rates - before.euler_rates)[0] / h
+    phi_ddot, theta_ddot = heading_accelerations(quad_inputs[:, 0], quad_inputs[:, 1], before.euler[:, 2])
+    return measured, np.array([phi_ddot[0], theta_ddot[0], quad_inputs[0, 3]])
+
+
+def test_commanded_euler_accelerations_are_what_mujoco_does_with_the_coriolis_term():
+    """(3.17) with tau = I (W eta_ddot + W_dot eta_dot) + nu x I nu: MuJoCo's rigid body, spinning and
+    tilted, accelerates its Euler angles exactly as commanded (to the finite difference's O(h)); without
+    the W_dot and gyroscopic terms it does not, by far more than that tolerance."""
+    rng = np.random.default_rng(0)
+    for _ in range(5):
+        euler, rates = rng.uniform(-0.4, 0.4, 3), rng.uniform(-1.5, 1.5, 3)
+        u = np.array([[rng.uniform(-3, 3), rng.uniform(-3, 3), 0.0, rng.uniform(-2, 2)]])
+        measured, commanded = _euler_accelerations_in_mujoco(u, euler, rates, coriolis=True)
+        np.testing.assert_allclose(measured, commanded, rtol=0, atol=1e-4)
+        measured, commanded = _euler_accelerations_in_mujoco(u, euler, rates, coriolis=False)
+        assert np.abs(measured - commanded).max() > 0.05
+
+
+def test_level_attitude_with_a_pure_yaw_rate_needs_no_compensation(quad):
     level = _states(rates=np.array([[0.0, 0.0, 1.0]]))
     np.testing.assert_allclose(Actuation(quad).body_wrench(np.zeros((1, 4)), level)[0, 1:], 0.0, atol=1e-12)
 

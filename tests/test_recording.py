@@ -43,6 +43,38 @@ def test_recording_holds_the_scene_poses_predictions_and_series(tmp_path):
         assert rows(f"/events/constraints/Q{i + 1}") == switches[:, i].sum()
     assert not list(tmp_path.glob(".*partial"))
 
+    # the values: what was logged is the run's own time series (timeseries.npz), at its times
+    series = np.load(tmp_path / "out" / "timeseries.npz")
+    time, position, euler, inputs = series["time"], series["position"], series["euler"], series["inputs"]
+
+    def values(entity, component):
+        """(times [s], values (T, ...)) of `entity`'s `component` over the recording, in time order."""
+        times, rows_ = [], []
+        for chunk in store.stream():
+            if chunk.entity_path == entity and not chunk.is_static:
+                batch = chunk.to_record_batch()
+                times.extend(t.value / 1e9 for t in batch.column("sim_time"))
+                rows_.extend(batch.column(component).to_pylist())
+        order = np.argsort(times, kind="stable")
+        return np.asarray(times)[order], np.asarray([np.asarray(r[0]) for r in rows_])[order]
+
+    t, translation = values("/world/quad_1", "Transform3D:translation")
+    np.testing.assert_allclose(t, time, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(translation, position[:, 0], rtol=1e-6, atol=1e-6)  # float32 in the file
+    _, quaternion = values("/world/quad_2", "Transform3D:quaternion")
+    np.testing.assert_allclose(quaternion, euler_to_quat_xyzw(euler[:, 1]), rtol=0, atol=1e-6)
+    _, distance = values("/plots/distance/Q13", "Scalars:scalars")
+    np.testing.assert_allclose(distance, np.linalg.norm(position[:, 0] - position[:, 2], axis=1), rtol=1e-12)
+    centres = np.array([o.center for o in load_scenario(CASE4).obstacles])
+    _, clearance = values("/plots/clearance/Q2O1", "Scalars:scalars")
+    np.testing.assert_allclose(clearance, np.linalg.norm(position[:, 1] - centres[0], axis=1) - 2.0, rtol=1e-12)
+    _, command = values("/plots/input/y/Q2", "Scalars:scalars")
+    np.testing.assert_allclose(command, inputs[:, 1, 1], rtol=1e-12)
+    _, yaw = values("/plots/angles/Q3/yaw", "Scalars:scalars")
+    np.testing.assert_allclose(yaw, euler[:, 2, 2], rtol=1e-12)
+    _, solve = values("/plots/solve_time/Q2/z", "Scalars:scalars")
+    np.testing.assert_allclose(solve, series["solve_time"][:, 1, 2] * 1e3, rtol=1e-12)  # [ms]
+
 
 def test_recording_does_not_change_the_simulation(tmp_path):
     scenario = load_scenario(CASE4, ["duration=3"])
