@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 export MUJOCO_GL ?= disable
 
-.PHONY: demo test test-slow check-wheel reproduce bench bench-quick clean
+.PHONY: demo test test-slow check-wheel reproduce bench bench-quick mutate clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -34,9 +34,17 @@ test: $(STAMP)
 test-slow: $(STAMP)
 	$(BIN)/python -m pytest -q -m slow
 
+# mutation testing of the core numerical modules ([tool.mutmut] in pyproject.toml), one process at
+# a time and niced; incremental (mutants/ keeps the results: delete it to start over); summary in docs/testing.md
+mutate: $(STAMP)
+	$(BIN)/python -m pip install --quiet -e '.[test,mutate]'
+	nice -n 15 $(BIN)/mutmut run --max-children 1
+	$(BIN)/mutmut export-cicd-stats && cat mutants/mutmut-cicd-stats.json
+	$(BIN)/mutmut results
+
 # a non-editable wheel in a fresh venv flies thesis/case2 from outside the checkout
 check-wheel:
 	PYTHON=$(PYTHON) tools/check_wheel.sh
 
 clean:
-	rm -rf $(VENV) out .pytest_cache
+	rm -rf $(VENV) out .pytest_cache mutants
