@@ -175,3 +175,42 @@ def test_a_row_that_couples_axes_makes_one_problem_over_x_y_z():
 def test_bad_avoidance_configuration(config, message):
     with pytest.raises(ConfigError, match=message):
         config.validate(2)
+
+
+@pytest.mark.parametrize("config, message", [
+    (case(3, distance=5.0), r"^avoidance.evasion: expected one of \+1/-1 per agent \(2\), got none$"),
+    (case(3, distance=5.0, evasion=(1,)), r"^avoidance.evasion: expected one of \+1/-1 per agent \(2\), got 1$"),
+    (case(2, distance=5.0), r"^avoidance.directions: expected one direction per agent \(2\), got none$"),
+    (case(2, distance=5.0, directions=("x", "y", "z")), r"per agent \(2\), got 3$"),
+    (case(3, distance=5.0, evasion=(1, -1), evasion_floor=-1.0),
+     r"^avoidance.evasion_floor: expected a number >= 0, got -1.0$"),
+    (case(1, distance=5.0, evasion_floor=float("nan")), r"^avoidance.evasion_floor: expected a number >= 0"),
+])
+def test_missing_or_short_rule_parameters_are_one_line_naming_the_key(config, message):
+    with pytest.raises(ConfigError, match=message):
+        config.validate(2)
+
+
+def test_case_1_ground_row_adds_z_min_0_only_with_a_neighbour_in_range():
+    av = AgentAvoidance(case(1, distance=6.0, ground_row=True), 0, 180)
+    pos = np.array([0.0, 0.0, 10.0])
+    lower, upper = av.bounds(pos, _free(pos, [0, 0, 0]), np.array([[4.0, 0.0, 10.0]]))
+    assert np.all(lower[2] == 0.0) and np.all(upper[2] == 8.0)
+    assert np.all(np.isinf(lower[:2])) and np.all(np.isinf(upper[:2]))
+    lower, upper = av.bounds(pos, _free(pos, [0, 0, 0]), np.array([[7.0, 0.0, 10.0]]))
+    assert not av.active.any()
+
+
+def test_case_3_bounds_no_axis_without_motion_and_floors_its_z_cap():
+    """Table 5.2: at the first step (no previous position) and on an axis the agent did not move along,
+    x and y are free; evasion_floor caps (5.14) from below."""
+    down = AgentAvoidance(case(3, distance=5.0, evasion=(1, -1), evasion_floor=9.0), 1, 180)
+    pos = np.array([1.5, 1.0, 10.0])
+    nb = np.array([[4.5, 1.0, 10.0]])  # 3 m away: z_e = 2, so (5.14) gives 8 m, floored to 9 m
+    lower, upper = down.bounds(pos, _free(pos, [0, 0, 0]), nb)
+    assert np.all(np.isinf(lower[:2])) and np.all(np.isinf(upper[:2]))
+    assert upper[2, 0] == 9.0 and lower[2, 0] == 0.0
+    moved = pos + [0.0, 0.5, 0.0]  # along +y only: x stays free, y is capped
+    lower, upper = down.bounds(moved, _free(moved, [0, 0, 0]), nb)
+    assert np.all(np.isinf(lower[0])) and np.all(np.isinf(upper[0]))
+    assert np.all(upper[1] == 1.5) and np.all(np.isinf(lower[1]))

@@ -265,3 +265,20 @@ def test_a_constant_input_disturbance_is_rejected_on_the_linear_plant():
     error = np.column_stack([traj["position"][:, 0] - scenario.starts[0][:3], traj["euler"][:, 0, 2]])
     assert np.abs(error[len(error) // 4]).max() > 0.2  # the disturbance did push the agent off
     np.testing.assert_allclose(error[-1], 0.0, rtol=0, atol=5e-3)
+
+
+def test_barrier_weight_zero_with_output_rows_is_the_qp_under_the_rows(x_axis):
+    """mu = 0: no box, the QP under the rows only; its optimum equals the hard-bounds QP's with a box too
+    wide to matter, and it sits on the constraint."""
+    _, _, g = x_axis
+    model = AxisDmcModel.build(g, 2, 1.001)
+    e = np.full(180, 5.0)
+    unconstrained = model.unconstrained_moves(e)
+    low, high = np.full(180, -np.inf), np.full(180, np.inf)
+    high[:60] = 0.5 * np.max(model.G[:60] @ unconstrained)
+    sol = MoveOptimizer(model, "barrier", barrier_weight=0.0).solve(e, -1.0, 1.0, low, high)
+    assert sol.qp_calls == 1 and sol.status == "optimal"
+    assert np.max(model.G[:60] @ sol.moves) == pytest.approx(high[0], abs=1e-6)
+    wide = MoveOptimizer(model, "hard").solve(e, -1e3, 1e3, low, high)
+    np.testing.assert_allclose(sol.moves, wide.moves, rtol=0, atol=1e-6)
+    assert np.abs(unconstrained).max() > 1.0  # outside the box [-1, 1] that mu = 0 ignores
