@@ -15,6 +15,7 @@ $(STAMP): pyproject.toml
 
 # the video needs EGL (or OSMesa): Debian's libegl1 libegl-mesa0 libgl1-mesa-dri (README, "Video")
 demo: $(STAMP)
+	tools/ensure_gl.sh
 	$(BIN)/mjdmc run scenarios/thesis/case2.toml --out out/case2 --rerun out/case2.rrd --plots --video out/case2.mp4
 
 # every thesis scenario; regenerates docs/reproduction.md (+ figures, metrics)
@@ -34,6 +35,7 @@ bench-quick: $(STAMP)
 	$(BIN)/mjdmc bench --quick
 
 test: $(STAMP)
+	tools/ensure_gl.sh
 	$(BIN)/python -m pytest -q
 
 test-slow: $(STAMP)
