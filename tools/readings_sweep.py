@@ -6,9 +6,9 @@
 Every combination of the readings in the grid (default: every value of every reading of
 `mjdmc.control.dmc.config.READINGS`, the consensus readings of (4.3) and Case 1's `ground_row`) flies the
 chosen thesis scenarios on `--plant` (the thesis' linear (3.27)-(3.30) or nonlinear (3.26) model) with the
-same controller; each run is scored against the thesis' quoted values (`ITEMS`, the list of issue 10 item 3):
-the largest roll/pitch of Cases 1-4 within 1.5x of the quoted angle, the safety outcomes, and Table 6.2's
-consensus times within 10 %.  Results go to a JSON file (resumable: finished runs are kept) and, with
+same controller; each run is scored against what the thesis reports (`mjdmc.apps.thesis_items`: the
+largest roll/pitch of Cases 1-4, the safety outcomes, Table 6.2's consensus times, the commands within
+the limits).  Results go to a JSON file (resumable: finished runs are kept) and, with
 `--doc`, to a Markdown table of every combination and item.
 """
 
@@ -23,9 +23,8 @@ import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 
-import numpy as np
 
-from mjdmc.apps.reproduce import THESIS
+from mjdmc.apps.thesis_items import TABLE_6_2, TILT, quantities, score
 
 READING_KEYS = {"consensus": "control.consensus", "move_suppression_form": "control.move_suppression_form",
                 "step_response": "control.step_response", "rate_bounds": "control.rate_bounds",
@@ -33,13 +32,6 @@ READING_KEYS = {"consensus": "control.consensus", "move_suppression_form": "cont
                 "ground_row": "avoidance.ground_row"}
 DEFAULTS = {"consensus": "euler_step", "move_suppression_form": "diagonal", "step_response": "input",
             "rate_bounds": "command", "setpoint_start": "measured", "correction": "current", "ground_row": "false"}
-# the thesis' quoted values (mjdmc/apps/thesis_reference.toml): the largest roll or pitch [rad], Table 6.2 [s]
-TILT = {name: max(ref.max_roll, ref.max_pitch) for name, ref in THESIS.items() if ref.max_roll is not None}
-TABLE_6_2 = {name: ref.consensus_s for name, ref in THESIS.items() if ref.consensus_s is not None}
-SAFE = 1.5  # 2 r_s [m]
-ANGLE_FACTOR = 1.5
-DISTANCE_TOLERANCE = 0.10  # relative, for quoted closest distances
-CONSENSUS_TOLERANCE = 0.10
 CONSENSUS_TOLERANCES = (0.05, 0.01, 1e-3, 1e-4, 1e-6)  # [m] formation error bands for the consensus time
 
 
@@ -66,8 +58,7 @@ def fly(job: tuple[dict, str, str, float | None]) -> dict:
     except MjdmcError as err:
         return {"error": str(err)}
     m, traj = result.metrics, result.trajectory
-    out = {k: m[k] for k in ("consensus_time_s", "min_pair_distance_m", "min_pair_time_s", "min_obstacle_clearance_m",
-                             "max_abs_roll_rad", "max_abs_pitch_rad", "min_altitude_m", "qp_failures")}
+    out = quantities(m)
     out["wall_s"] = time.perf_counter() - tic
     pos, t = traj["position"], traj["time"]
     n = pos.shape[1]
@@ -75,48 +66,7 @@ def fly(job: tuple[dict, str, str, float | None]) -> dict:
     error = formation_error(pos, scenario.formation.slot_offsets(n), scenario.formation.altitudes(n))
     # Table 6.2's consensus time is not defined by the thesis: ours at 5 cm, and at tighter tolerances
     out["consensus_time_at"] = {str(tol): consensus_time(t, error, tol) for tol in CONSENSUS_TOLERANCES}
-    for i, j in ((2, 3), (1, 4)):  # the baseline's conflicts, at control rate
-        d = np.linalg.norm(pos[:, i - 1] - pos[:, j - 1], axis=1)
-        out[f"Q{i}{j}"] = [float(d.min()), float(t[d.argmin()])]
     return out
-
-
-def _within(value, target: float, tolerance: float) -> bool:
-    return value is not None and abs(value - target) <= tolerance * target
-
-
-def score(runs: dict[str, dict]) -> dict[str, bool | None]:
-    """Item -> reproduced (None: a run it needs is missing)."""
-    items: dict[str, bool | None] = {}
-
-    def get(name):
-        r = runs.get(name)
-        return None if r is None or "error" in r else r
-
-    for name, quoted in TILT.items():
-        r = get(name)
-        tilt = None if r is None else max(r["max_abs_roll_rad"], r["max_abs_pitch_rad"])
-        items[f"tilt {name}"] = None if r is None else bool(quoted / ANGLE_FACTOR <= tilt <= quoted * ANGLE_FACTOR)
-    for name in ("case1", "case3"):
-        r = get(name)
-        items[f"safe {name}"] = None if r is None else bool(r["min_pair_distance_m"] >= SAFE)
-    r = get("case2")
-    items["case2 closest 1.6-1.77 m"] = None if r is None else bool(
-        1.6 * (1 - DISTANCE_TOLERANCE) <= r["min_pair_distance_m"] <= 1.77 * (1 + DISTANCE_TOLERANCE))
-    r = get("case2_lambda_z_1.1")
-    items["lambda_z 1.1 closest 1.873 m"] = None if r is None else _within(r["min_pair_distance_m"], 1.873,
-                                                                           DISTANCE_TOLERANCE)
-    r = get("case4")
-    items["case4 obstacle 1.605 m"] = None if r is None else _within(r["min_obstacle_clearance_m"], 1.605,
-                                                                     DISTANCE_TOLERANCE)
-    r = get("baseline")
-    items["baseline Q23, Q14 conflicts at 3-6 s"] = None if r is None else bool(
-        all(r[p][0] < SAFE and 3.0 <= r[p][1] <= 6.0 for p in ("Q23", "Q14")))
-    for name, quoted in TABLE_6_2.items():
-        r = get(name)
-        items[f"consensus {name}"] = None if r is None else _within(r["consensus_time_s"], quoted,
-                                                                    CONSENSUS_TOLERANCE)
-    return items
 
 
 def equivalent(combo: dict) -> bool:
@@ -143,7 +93,7 @@ def label(combo: dict) -> str:
 def markdown(results: dict, plant: str, command: str) -> str:
     rows = []
     for key, runs in results.items():
-        items = score(runs)
+        items = {name: ok for name, (_, ok) in score(runs).items()}
         known = [v for v in items.values() if v is not None]
         rows.append((sum(known), len(known), key, items, runs))
     rows.sort(key=lambda r: (-r[0], r[2]))

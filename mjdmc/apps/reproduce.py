@@ -18,7 +18,7 @@ metrics beside it (`docs/reproduction.json`).
 Results are `{name: {plant: metrics}}`; MuJoCo's metrics also hold the runs
 with jittered starts (`perturbed`, MuJoCo only).
 
-Thesis values (`THESIS`): Table 6.2 (consensus time, per-axis computation
+Thesis values (`THESIS`, `mjdmc.apps.thesis_reference`): Table 6.2 (consensus time, per-axis computation
 time) and the values quoted in the text of Chapter 6; `None` where the
 thesis gives none.  Our consensus time is defined in `mjdmc.sim.metrics`.
 """
@@ -28,14 +28,13 @@ from __future__ import annotations
 import json
 import shutil
 import time
-import tomllib
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import dataclass
-from importlib import resources
 from pathlib import Path
 
 from mjdmc.apps.campaign import START_JITTER, is_safe, max_tilt
 from mjdmc.apps.output import atomic_output_dir
+from mjdmc.apps.thesis_items import quantities, score
+from mjdmc.apps.thesis_reference import REFERENCE, THESIS, ThesisValues
 from mjdmc.errors import ConfigError, MjdmcError
 from mjdmc.resources import scenarios_dir
 from mjdmc.sim.plant import PLANTS
@@ -50,33 +49,6 @@ PLANT_LABELS = {"mujoco": "MuJoCo", "linear": "linear", "nonlinear": "nonlinear"
 TILT_FACTOR = 2.0  # a largest angle counts as the thesis' when within this factor of its quoted one
 
 
-@dataclass(frozen=True)
-class ThesisValues:
-    """What the thesis reports for one study (None: not reported).
-
-    consensus_s: Table 6.2 [s]; solve_ms: Table 6.2 per axis x, y, z, psi [ms];
-    min_pair_m / min_obstacle_m: closest distance quoted in the text [m];
-    max_roll / max_pitch: largest angles quoted [rad]; safe: whether the
-    thesis reports the study free of safety violations; note: its words."""
-
-    consensus_s: float | None = None
-    solve_ms: tuple[float, float, float, float] | None = None
-    min_pair_m: float | None = None
-    min_obstacle_m: float | None = None
-    max_roll: float | None = None
-    max_pitch: float | None = None
-    safe: bool | None = None
-    note: str = ""
-
-
-def _reference() -> dict:
-    """The thesis' reported values and the cause wordings (`mjdmc/apps/thesis_reference.toml`)."""
-    return tomllib.loads((resources.files("mjdmc.apps") / "thesis_reference.toml").read_text(encoding="utf-8"))
-
-
-_REFERENCE = _reference()
-THESIS = {name: ThesisValues(**{k: (tuple(v) if k == "solve_ms" else v) for k, v in values.items()})
-          for name, values in _REFERENCE["studies"].items()}
 
 
 def scenario_files(only: list[str] | None = None) -> list[Path]:
@@ -281,6 +253,7 @@ def report(results: dict[str, dict[str, dict]], header: str, figure_dir: str,
     if ok:
         lines += _mujoco_tables(ok)
     lines += _three_plants_table(results, plants)
+    lines += _items_table(results, plants)
     lines += ["", "## Why results differ", "",
               "A difference is put down to physics only where the thesis' own models reproduce the thesis and "
               "MuJoCo does not; where they show the same failure, the cause is the controller as we read it. "
@@ -296,6 +269,25 @@ def report(results: dict[str, dict[str, dict]], header: str, figure_dir: str,
     for name in ok:
         lines += [f"### {name}", ""] + [f"![{name} {fig}]({figure_dir}/{name}/{fig}.png)" for fig in figures] + [""]
     return "\n".join(lines) + "\n"
+
+
+def _items_table(results: dict[str, dict[str, dict]], plants: list[str]) -> list[str]:
+    """What the thesis reports, item by item, reproduced or not on each plant (`mjdmc.apps.thesis_items`)."""
+    scored = {p: score({n: quantities(r[p]) if "error" not in r[p] else r[p] for n, r in results.items() if p in r})
+              for p in plants}
+    names = list(next(iter(scored.values()))) if scored else []
+    lines = ["", "## What the thesis reports, item by item", "",
+             "The items of `mjdmc/apps/thesis_items.py` (docs/readings.md scores every reading of the thesis' "
+             "open passages by the same items): yes = reproduced, no = not, — = not flown or failed.", "",
+             "| item | " + " | ".join(PLANT_LABELS[p] for p in plants) + " |", "|---|" + "---|" * len(plants)]
+    for name in names:
+        cells = ["—" if scored[p][name][1] is None else ("yes" if scored[p][name][1] else "no") for p in plants]
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    totals = []
+    for p in plants:
+        known = [ok for _, ok in scored[p].values() if ok is not None]
+        totals.append(f"**{sum(known)} / {len(known)}**")
+    return lines + ["| **reproduced** | " + " | ".join(totals) + " |"]
 
 
 def _mujoco_tables(ok: dict[str, dict]) -> list[str]:
@@ -362,7 +354,7 @@ def _three_plants_table(results: dict[str, dict[str, dict]], plants: list[str]) 
 
 
 #: what a difference between MuJoCo and the thesis rests on, by what the thesis' models do (`attribution`)
-CAUSES = dict(_REFERENCE["causes"])
+CAUSES = dict(REFERENCE["causes"])
 
 
 def _models(by_plant: dict[str, dict]) -> list[dict]:

@@ -43,6 +43,7 @@ class DistanceMonitor:
         self._radii = scene.obstacle_radii
         self.safety_distance = safety_distance
         self.pair_minimum = np.full(len(self._i), np.inf)  # per pair (i < j), physics rate
+        self.pair_minimum_time = np.full(len(self._i), np.nan)  # when each pair was closest [s]
         self.min_pair_distance = np.inf
         self.min_pair: tuple[int, int] | None = None
         self.min_pair_time: float | None = None
@@ -53,6 +54,10 @@ class DistanceMonitor:
         self.min_obstacle_clearance = np.inf if len(self._radii) else None
         self.min_obstacle_pair: tuple[int, int] | None = None
         self.min_obstacle_time: float | None = None
+
+    def pair_minima_times(self) -> dict[str, float]:
+        """{"Q12": time [s] of that pair's closest approach, ...}."""
+        return {f"Q{i + 1}{j + 1}": float(t) for i, j, t in zip(self._i, self._j, self.pair_minimum_time)}
 
     def pair_minima(self) -> dict[str, float]:
         """{"Q12": minimum distance [m], ...} with the thesis' pair labels."""
@@ -68,6 +73,8 @@ class DistanceMonitor:
         self.min_altitude = min(self.min_altitude, float(positions[..., 2].min()))
         if len(self._i):
             d = pair_distances(positions, self._i, self._j)  # (S, P)
+            closer = d.min(axis=0) < self.pair_minimum
+            self.pair_minimum_time[closer] = times[d[:, closer].argmin(axis=0)]
             np.minimum(self.pair_minimum, d.min(axis=0), out=self.pair_minimum)
             closest = d.min(axis=1)
             s = int(np.argmin(closest))  # first sample of the smallest distance

@@ -89,6 +89,7 @@ def summarise(name: str, traj: dict, sim, offsets: np.ndarray, altitudes: np.nda
         "min_pair": list(dist.min_pair) if dist.min_pair else None,
         "min_pair_time_s": dist.min_pair_time,
         "pair_min_distance_m": dist.pair_minima(),
+        "pair_min_time_s": dist.pair_minima_times(),
         "safety_violation_s": dist.safety_violation_time,
         "min_obstacle_clearance_m": dist.min_obstacle_clearance,
         "obstacle_violation_s": dist.obstacle_violation_time,

@@ -1,0 +1,95 @@
+"""What the thesis reports, as items a set of runs reproduces or not (issue 10, item 3; docs/readings.md).
+
+Four groups, each from the thesis' Chapter 6 (values in `thesis_reference.toml`):
+
+- **tilt**: the largest roll or pitch of Cases 1-4 within `ANGLE_FACTOR` (1.5x) of the quoted angle;
+- **safety**: Cases 1 and 3 keep every pair >= 2 r_s; Case 2's closest pair 1.6-1.77 m, lambda_z = 1.1's
+  1.873 m and Case 4's closest obstacle clearance 1.605 m (each within `DISTANCE_TOLERANCE`); the
+  baseline's Q23 and Q14 come inside 2 r_s between 3 and 6 s;
+- **consensus**: Table 6.2's consensus times within `CONSENSUS_TOLERANCE` (10 %; ours: formation error
+  <= 5 cm from then on, `mjdmc.sim.metrics`);
+- **limits**: the commands sent stay within the control limits ("the input was successfully constrained",
+  Figs. 6.5, 6.8, 6.12) in the baseline and Cases 1-4.
+
+`quantities(metrics)` takes what the items need from a run's metrics; `score(runs)` marks every item
+(None where a run it needs is missing or failed); `shares(items)` gives each group's reproduced share.
+"""
+
+from __future__ import annotations
+
+from mjdmc.apps.thesis_reference import THESIS
+
+SAFE = 1.5  # 2 r_s [m]
+ANGLE_FACTOR = 1.5
+DISTANCE_TOLERANCE = 0.10  # relative, for quoted closest distances
+CONSENSUS_TOLERANCE = 0.10  # relative, for Table 6.2
+LIMITS = {"x": 12.0, "y": 12.0, "z": 20.0, "psi": 12.0}  # Table 6.1 [rad/s^2, N]
+LIMIT_SLACK = 1e-6
+TILT = {name: max(ref.max_roll, ref.max_pitch) for name, ref in THESIS.items() if ref.max_roll is not None}
+TABLE_6_2 = {name: ref.consensus_s for name, ref in THESIS.items() if ref.consensus_s is not None}
+LIMIT_CASES = ("baseline", "case1", "case2", "case3", "case4")
+GROUPS = ("tilt", "safety", "consensus", "limits")
+
+
+def quantities(metrics: dict) -> dict:
+    """The quantities the items need, from one run's metrics (`mjdmc.sim.metrics.summarise`)."""
+    out = {k: metrics.get(k) for k in ("consensus_time_s", "min_pair_distance_m", "min_obstacle_clearance_m",
+                                       "max_abs_roll_rad", "max_abs_pitch_rad", "min_altitude_m", "qp_failures",
+                                       "max_abs_input")}
+    distances, times = metrics.get("pair_min_distance_m") or {}, metrics.get("pair_min_time_s") or {}
+    for pair in ("Q23", "Q14"):
+        if pair in distances and pair in times:
+            out[pair] = [distances[pair], times[pair]]
+    return out
+
+
+def _within(value, target: float, tolerance: float) -> bool:
+    return value is not None and abs(value - target) <= tolerance * target
+
+
+def score(runs: dict[str, dict]) -> dict[str, tuple[str, bool | None]]:
+    """Item -> (group, reproduced); reproduced None where a run it needs is missing or failed."""
+    items: dict[str, tuple[str, bool | None]] = {}
+
+    def get(name):
+        r = runs.get(name)
+        return None if r is None or "error" in r else r
+
+    for name, quoted in TILT.items():
+        r = get(name)
+        ok = None if r is None else bool(quoted / ANGLE_FACTOR <= max(r["max_abs_roll_rad"], r["max_abs_pitch_rad"])
+                                         <= quoted * ANGLE_FACTOR)
+        items[f"tilt {name}"] = ("tilt", ok)
+    for name in ("case1", "case3"):
+        r = get(name)
+        items[f"safe {name}"] = ("safety", None if r is None else bool(r["min_pair_distance_m"] >= SAFE))
+    r = get("case2")
+    items["case2 closest 1.6-1.77 m"] = ("safety", None if r is None else bool(
+        1.6 * (1 - DISTANCE_TOLERANCE) <= r["min_pair_distance_m"] <= 1.77 * (1 + DISTANCE_TOLERANCE)))
+    r = get("case2_lambda_z_1.1")
+    items["lambda_z 1.1 closest 1.873 m"] = ("safety", None if r is None else
+                                             _within(r["min_pair_distance_m"], 1.873, DISTANCE_TOLERANCE))
+    r = get("case4")
+    items["case4 obstacle 1.605 m"] = ("safety", None if r is None else
+                                       _within(r["min_obstacle_clearance_m"], 1.605, DISTANCE_TOLERANCE))
+    r = get("baseline")
+    items["baseline Q23, Q14 conflicts at 3-6 s"] = ("safety", None if r is None or "Q14" not in r else bool(
+        all(r[p][0] < SAFE and 3.0 <= r[p][1] <= 6.0 for p in ("Q23", "Q14"))))
+    for name, quoted in TABLE_6_2.items():
+        r = get(name)
+        items[f"consensus {name}"] = ("consensus", None if r is None else
+                                      _within(r["consensus_time_s"], quoted, CONSENSUS_TOLERANCE))
+    runs_for_limits = [get(n) for n in LIMIT_CASES]
+    known = all(r is not None and r.get("max_abs_input") for r in runs_for_limits)
+    items["commands within the limits"] = ("limits", None if not known else all(
+        r["max_abs_input"][a] <= limit + LIMIT_SLACK for r in runs_for_limits for a, limit in LIMITS.items()))
+    return items
+
+
+def shares(items: dict[str, tuple[str, bool | None]]) -> dict[str, tuple[int, int]]:
+    """Group -> (items reproduced, items known)."""
+    out = {}
+    for group in GROUPS:
+        known = [ok for g, ok in items.values() if g == group and ok is not None]
+        out[group] = (sum(known), len(known))
+    return out
