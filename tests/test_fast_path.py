@@ -1,9 +1,13 @@
 """The fast control path gives the results of the code before it.
 
-- every thesis scenario, flown 1 s, matches the numbers the pre-optimisation
-  code (commit 4db4007) produced (`tests/data/pinned_1s.json`, made by
-  `tools/pin_metrics.py`) to 1e-4 m / rad, and exactly in its counts: the
-  remaining differences are QP solver tolerance, amplified by the flight;
+- every thesis scenario, flown 1 s, matches the pinned numbers
+  (`tests/data/pinned_1s.json`, made by `tools/pin_metrics.py`) to 1e-4 m /
+  rad, and exactly in its counts: the remaining differences are QP solver
+  tolerance, amplified by the flight.  Pinned first from the code before
+  the fast path (commit 4db4007), which the fast path and the one-kernel
+  refactor matched; re-pinned on purpose when the default reading of (4.4)
+  became `setpoint_start = "previous"` (docs/readings.md: at 1 s the final
+  positions moved by at most 3 cm, no count changed);
 - the batched engine equals the per-agent engine exactly (two ways of
   batching the same kernel), a batch of problems equals each problem alone;
 - each fast component equals the plain computation it replaces.

@@ -61,7 +61,7 @@ def test_rate_bounds_readings(reading, feedback_counted):
 
 
 def test_setpoint_start_and_correction_readings_change_the_flight(reference):
-    for reading in ("control.setpoint_start=previous", "control.correction=printed"):
+    for reading in ("control.setpoint_start=measured", "control.correction=printed"):
         other = fly(reading)
         assert np.abs(other.trajectory["inputs"] - reference.trajectory["inputs"]).max() > 1e-6, reading
 

@@ -4,8 +4,9 @@
 
 ROOT is a checkout of mjdmc (its `scenarios/thesis/` are flown, with the
 `mjdmc` importable from the environment).  The committed file was produced
-from commit 4db4007 (before the fast path) with
-`PYTHONPATH=<checkout> python tools/pin_metrics.py <checkout> 1`.
+with `.venv/bin/python tools/pin_metrics.py . 1` when the default reading of
+(4.4) became `setpoint_start = "previous"` (it was first made from commit
+4db4007, before the fast path).
 """
 
 import json

@@ -30,8 +30,16 @@ READING_KEYS = {"consensus": "control.consensus", "move_suppression_form": "cont
                 "step_response": "control.step_response", "rate_bounds": "control.rate_bounds",
                 "setpoint_start": "control.setpoint_start", "correction": "control.correction",
                 "ground_row": "avoidance.ground_row"}
-DEFAULTS = {"consensus": "euler_step", "move_suppression_form": "diagonal", "step_response": "input",
-            "rate_bounds": "command", "setpoint_start": "measured", "correction": "current", "ground_row": "false"}
+def _defaults() -> dict[str, str]:
+    from mjdmc.control.avoidance import AvoidanceConfig
+    from mjdmc.control.dmc.config import DmcConfig
+
+    config = DmcConfig()
+    values = {k: getattr(config, k) for k in READING_KEYS if k != "ground_row"}
+    return {**values, "ground_row": str(AvoidanceConfig().ground_row).lower()}
+
+
+DEFAULTS = _defaults()  # the package's defaults: labels name the readings that differ from them
 CONSENSUS_TOLERANCES = (0.05, 0.01, 1e-3, 1e-4, 1e-6)  # [m] formation error bands for the consensus time
 
 

@@ -28,9 +28,10 @@ READINGS = {
     # within the limits (u_f left out); "mixed_units": the "command" bounds, in the input's unit,
     # applied to the moves as they are (with "normalised": moves in metres bounded by N m)
     "rate_bounds": ("command", "mpc", "mixed_units"),
-    # where the setpoint trajectory (4.4) starts: "measured": at the measured output; "previous": where
-    # the previous step's trajectory had it for this instant
-    "setpoint_start": ("measured", "previous"),
+    # where the setpoint trajectory (4.4) starts: "previous" (the default since docs/readings.md): where the
+    # previous step's trajectory had it for this instant, a first-order filter of the desired position over
+    # time; "measured": at the measured output
+    "setpoint_start": ("previous", "measured"),
     # (4.14): "current": Phi = y_m(t) - y_hat(t), the prediction made for this instant; "printed":
     # Phi = y_m(t) - y_hat(t + 1), as (4.14) prints it
     "correction": ("current", "printed"),
@@ -58,8 +59,8 @@ class DmcConfig:
             (`mjdmc.control.multiagent.team`), with identical results.
         move_suppression_form, step_response, rate_bounds, setpoint_start,
             correction: readings of the thesis' open passages (`READINGS`,
-            docs/readings.md); the defaults are the readings documented in
-            docs/dmc.md.
+            docs/readings.md); the defaults are the combination that reproduces
+            the most of what the thesis reports on its own models.
     """
 
     sample_time: float = 0.05
@@ -76,7 +77,7 @@ class DmcConfig:
     move_suppression_form: str = "diagonal"
     step_response: str = "input"
     rate_bounds: str = "command"
-    setpoint_start: str = "measured"
+    setpoint_start: str = "previous"
     correction: str = "current"
 
     def __post_init__(self) -> None:
