@@ -67,6 +67,8 @@ def full_table(results: dict[str, dict]) -> tuple[list[str], list[tuple[int, int
     for key, runs in results.items():
         items = score(runs)
         known = [ok for _, ok in items.values() if ok is not None]
+        if len(known) < len(items) / 2:  # a probe of a few scenarios (e.g. Case 1 alone): not a candidate
+            continue
         groups = shares(items)
         mean = sum(k / n for k, n in groups.values() if n) / max(1, sum(1 for _, n in groups.values() if n))
         scored.append((sum(known), len(known), key, items, groups, mean))
@@ -86,11 +88,12 @@ def full_table(results: dict[str, dict]) -> tuple[list[str], list[tuple[int, int
     return lines + [""] + ["- " + x for x in legend], [(s[0], s[1], s[2]) for s in scored]
 
 
-def values_table(results: dict[str, dict]) -> list[str]:
-    """The measured values behind the items, candidate by candidate."""
-    lines = ["| readings | tilt C1 / C2 / C3 / C4 | closest C1 / C2 / C3 / λ_z | C4 obstacle | Q23, Q14 | "
-             "consensus: case2, SC, tree, far, α 0.9, 5a, 5b [s] |", "|---|---|---|---|---|---|---|"]
-    for key, runs in results.items():
+def values_table(results: dict[str, dict], order: list[str]) -> list[str]:
+    """The measured values behind the items, candidate by candidate (in `order`, the ranking's keys)."""
+    lines = ["| | readings | tilt C1 / C2 / C3 / C4 | closest C1 / C2 / C3 / λ_z | C4 obstacle | Q23, Q14 | "
+             "consensus: case2, SC, tree, far, α 0.9, 5a, 5b [s] |", "|---|---|---|---|---|---|---|---|"]
+    for rank, key in enumerate(order, 1):
+        runs = results[key]
         tilts = " / ".join(_f(_tilt(runs.get(n))) for n in ("case1", "case2", "case3", "case4"))
         pairs = " / ".join(_f(_get(runs, n, "min_pair_distance_m")) for n in
                            ("case1", "case2", "case3", "case2_lambda_z_1.1"))
@@ -99,7 +102,7 @@ def values_table(results: dict[str, dict]) -> list[str]:
         cons = ", ".join(_f(_get(runs, n, "consensus_time_s"), 0) for n in
                          ("case2", "case2_strongly_connected", "case2_spanning_tree", "case2_far", "case2_alpha_0.9",
                           "case2_5agents_a", "case2_5agents_b"))
-        lines.append(f"| {label(json.loads(key))} | {tilts} | {pairs} | "
+        lines.append(f"| ({rank}) | {label(json.loads(key))} | {tilts} | {pairs} | "
                      f"{_f(_get(runs, 'case4', 'min_obstacle_clearance_m'))} | {conflicts} | {cons} |")
     return lines
 
@@ -119,12 +122,13 @@ def main() -> None:
            f"quoted closest distances within {DISTANCE_TOLERANCE:.0%}; Table 6.2's consensus times within "
            f"{CONSENSUS_TOLERANCE:.0%} (our consensus time: formation error ≤ 5 cm from then on).", "",
            "## Candidates on every scenario, linear model (3.27)–(3.30)", "", *table, "",
-           "The values behind the items:", "", *values_table(full), ""]
+           "The values behind the items:", "", *values_table(full, [k for _, _, k in ranking]), ""]
     if args.nonlinear:
         nl = _load(args.nonlinear)
-        nl_table, _ = full_table(nl)
-        out += ["## The same candidates on the nonlinear model (3.26)", "", *nl_table, "",
-                *values_table(nl), ""]
+        nl_table, nl_ranking = full_table(nl)
+        out += ["## Candidates on the nonlinear model (3.26)", "",
+                "The default readings on all three plants, item by item: docs/reproduction.md.", "", *nl_table, "",
+                *values_table(nl, [k for _, _, k in nl_ranking]), ""]
     out += ["## Screening: every combination on the scenarios that separate them (linear model)", "",
             "Case 1, 3, 4 and λ_z = 1.1 flown 60 s (their safety and tilt are decided early); the baseline, Case 2 "
             "and the two graphs at full length.", "", *screening(_load(args.screen)), ""]
