@@ -81,8 +81,14 @@
     <motor name="rotor4" class="rotor" site="rotor4" gear="0 0 1 0 0 0.016"/>
   </actuator>
 
+  <!-- What the agent measures (mjdmc/sim/sensing.py adds the noise; MuJoCo's own `noise`
+       attribute is not applied by MuJoCo): body rates and specific force in the IMU frame, and
+       a position fix, velocity and attitude in the world frame (GNSS / motion capture, AHRS). -->
   <sensor>
     <gyro name="gyro" site="imu"/>
     <accelerometer name="accelerometer" site="imu"/>
+    <framepos name="position" objtype="site" objname="imu"/>
+    <framelinvel name="velocity" objtype="site" objname="imu"/>
+    <framequat name="attitude" objtype="site" objname="imu"/>
   </sensor>
 </mujoco>

@@ -1,9 +1,10 @@
-"""The closed loop: observe, compute, apply, advance, record."""
+"""The closed loop: observe, (estimate,) compute, apply, advance, record."""
 
 from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Protocol
 
 import numpy as np
 
@@ -41,11 +42,20 @@ def whole_periods(duration: float, period: float) -> int | None:
     return k if abs(k * period - duration) <= PERIOD_TOLERANCE * max(1.0, abs(duration)) else None
 
 
+class StateSource(Protocol):
+    """What stands between the plant's true state and the controller (`mjdmc.sim.sensing.StateSensing`)."""
+
+    def estimate(self, time: float, states: AgentStates) -> AgentStates: ...
+
+
 def fly(sim: Plant, controller: TeamController, duration: float,
-        on_step: Callable[[float, AgentStates, np.ndarray], None] | None = None) -> Trajectory:
+        on_step: Callable[[float, AgentStates, np.ndarray], None] | None = None,
+        sensing: StateSource | None = None) -> Trajectory:
     """Run the closed loop on the plant `sim` for `duration` seconds of simulated time.
 
-    `on_step(time, states, inputs)` is called with each control step's sample (read only)."""
+    `on_step(time, states, inputs)` is called with each control step's sample (read only).  With
+    `sensing`, the controller and the mixer get `sensing.estimate(time, states)` instead of the
+    plant's state; the trajectory and `on_step` keep the true state."""
     if not duration > 0:
         raise ConfigError(f"duration: expected a positive number of seconds, got {duration}")
     steps = whole_periods(duration, sim.control_period)
@@ -55,8 +65,9 @@ def fly(sim: Plant, controller: TeamController, duration: float,
     log = Trajectory()
     for _ in range(steps):
         states = sim.observe()
-        u = controller.compute(sim.time, states)
-        mix = sim.apply(u, states)
+        seen = states if sensing is None else sensing.estimate(sim.time, states)
+        u = controller.compute(sim.time, seen)
+        mix = sim.apply(u, seen)
         log.time.append(sim.time)
         log.position.append(states.position)
         log.velocity.append(states.velocity)
