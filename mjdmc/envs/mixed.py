@@ -6,40 +6,20 @@ every agent sends, the caller's agents included.  A caller's agent sends what th
 send, position [m] and yaw [rad] from the plant, and for the fields that only a DMC agent has:
 - information state (the "information_state" reading of (4.3)): its (x, y, psi);
 - predicted trajectory (rules that want the senders' predictions): its position held over the
-  horizon.
-With every agent driven by DMC this is exactly `mjdmc.run.simulate`'s team (test).
+  horizon
+(`mjdmc.control.multiagent.outsiders.held_messages`, imported here as before).  With every agent driven by DMC this is exactly `mjdmc.run.simulate`'s team (test).
 """
 
 from __future__ import annotations
 
-import dataclasses
-
 import numpy as np
 
-from mjdmc.control.multiagent.network import Broadcasts
+from mjdmc.control.multiagent.outsiders import held_messages
 from mjdmc.control.multiagent.team import DmcTeam, dmc_controller
 from mjdmc.control.protocol import StepTelemetry
 from mjdmc.plant.scene import Scene
 from mjdmc.plant.state import AgentStates
 from mjdmc.scenario import Scenario
-
-
-def held_messages(sent: Broadcasts, agents: np.ndarray, position: np.ndarray, yaw: np.ndarray) -> Broadcasts:
-    """`sent` with the messages of the agents `agents` (team indices) replaced by what an agent
-    that is not a DMC agent sends: `position` (A, 3) [m] and `yaw` (A,) [rad], its (x, y, psi) as
-    information state and its position held over the horizon as prediction."""
-    if len(agents) == 0:
-        return sent
-    pos, psi = sent.position.copy(), sent.yaw.copy()
-    pos[agents], psi[agents] = position, yaw
-    information, prediction = sent.information, sent.prediction
-    if information is not None:
-        information = information.copy()
-        information[agents] = np.column_stack([position[:, :2], yaw])
-    if prediction is not None:
-        prediction = prediction.copy()
-        prediction[agents] = position[:, :, None]
-    return dataclasses.replace(sent, position=pos, yaw=psi, information=information, prediction=prediction)
 
 
 class DmcAgents:

@@ -86,6 +86,9 @@ class DmcTeam:
         self._sends_prediction = rule is not None and rule.wants_predictions
         self._slots: dict[tuple[int, int], ProblemSlot] = {}
         self.problem_hook: ProblemHook | None = None
+        #: what carries the messages from `broadcasts` to the inboxes: None, the network delivers every
+        #: message at once; a `mjdmc.control.multiagent.channel.Channel` delays, loses and drops them
+        self.channel = None
         self._solve_time = np.zeros((n, 4))
         self._active = np.zeros((n, 3), dtype=bool)
         self._counters = {name: np.zeros(n, dtype=int) for name in COUNTERS}
@@ -94,6 +97,8 @@ class DmcTeam:
     def compute(self, time_now: float, states: AgentStates) -> np.ndarray:
         """(N, 4) axis inputs u = u_f + u_mpc; every agent from its own state and inbox."""
         sent = self.broadcasts(time_now, states)
+        if self.channel is not None:
+            self.channel.transmit(sent)
         for counter in self._counters.values():
             counter[:] = 0
         command = np.empty((self.n, 4))
@@ -116,6 +121,8 @@ class DmcTeam:
         agents = np.asarray(agents, dtype=int).reshape(-1)
         if sent is None:
             sent = self.broadcasts(time_now, states)
+        if self.channel is not None:
+            self.channel.transmit(sent)
         for counter in self._counters.values():
             counter[:] = 0
         if self.config.engine == "batched":
@@ -141,7 +148,7 @@ class DmcTeam:
     def _step(self, agents: np.ndarray, time_now: float, own: AgentStates, sent: Broadcasts) -> np.ndarray:
         tic = time.perf_counter()
         design = self.design
-        inbox = self.network.deliver(agents, sent)
+        inbox = self.network.deliver(agents, sent) if self.channel is None else self.channel.deliver(agents)
         desired = self._desired_positions(agents, own, inbox)
         cfg = self.config
         outputs = np.column_stack([own.position, own.euler[:, 2]])  # y per axis (A, 4)
@@ -214,7 +221,7 @@ class DmcTeam:
         receiver = inbox.receiver
         relative = np.zeros((len(receiver), 3))
         relative[:, :2] = self.offsets[inbox.sender] - self.offsets[agents[receiver]]  # x_r,ij = o_j - o_i (2.12)
-        degree = self.network.degree[agents]
+        degree = np.bincount(receiver, minlength=len(agents))  # d_i: the messages i holds (its in-degree)
         if cfg.consensus == "information_state":
             xi = consensus_update(cfg.consensus, self.information[agents], inbox.information, receiver, relative,
                                   degree, cfg.sample_time)
