@@ -17,7 +17,9 @@ physics rate):
 - *safe*: no pair closer than 2 r_s (`safety_violation_s` = 0), no quad
   closer than r_s to an obstacle's surface (`obstacle_violation_s` = 0), and
   MuJoCo records no contact, quad-quad or quad-obstacle (`quad_contacts` =
-  `obstacle_contacts` = 0);
+  `obstacle_contacts` = 0), among the agents still flying (`safe_among_flying`:
+  an agent with a `motor_out` fault is left out from its fault's time on; its
+  fall and landing are counted in `fallen_agents` and `ground_contacts`);
 - *completed*: the formation error (`mjdmc.sim.metrics.formation_error`)
   below COMPLETION_TOLERANCE = 0.1 m at the end of the run;
 - *failed*: the run stopped with an mjdmc error (a `SimulationError`, for
@@ -92,7 +94,11 @@ DPI = 100
 # -- what a run's outcome is -------------------------------------------------------------------------------------
 
 def is_safe(m: dict) -> bool:
-    """No pair closer than 2 r_s, no agent closer than r_s to an obstacle's surface, no contact (every plant)."""
+    """No pair closer than 2 r_s, no agent closer than r_s to an obstacle's surface, no contact (every plant),
+    among the agents still flying: an agent whose rotor failed (a `motor_out` fault) is left out from its
+    fault on (`safe_among_flying`, `mjdmc.realism`; without such a fault, every agent)."""
+    if "safe_among_flying" in m:
+        return bool(m["safe_among_flying"])
     return (m["safety_violation_s"] == 0 and m.get("obstacle_violation_s", 0) == 0 and m["quad_contacts"] == 0
             and m["obstacle_contacts"] == 0)
 
