@@ -9,6 +9,8 @@ model `mjdmc.control.feedback.step_response` predicts with.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import mujoco
 import numpy as np
 
@@ -53,6 +55,10 @@ class Simulation:
         self.contacts = ContactMonitor(scene)
         self.distances = DistanceMonitor(scene, safety_distance)
         self.saturated_rotor_commands = 0
+        #: called before every physics step: external forces and rotor faults (`mjdmc.realism`)
+        self.before_step: list[Callable[[], None]] = []
+        #: fed like `distances` with each period's physics-rate samples (`update_batch(times, positions)`)
+        self.monitors: list = []
         self._ctrl = scene.actuator_ids.reshape(-1)
         self._pos = scene.qpos_adr[:, None] + np.arange(3)
         self._samples = np.empty((self.substeps, scene.n_agents, 3))
@@ -82,12 +88,17 @@ class Simulation:
         model, data = self.scene.model, self.scene.data
         samples, times, pos = self._samples, self._times, self._pos
         start = data.time
+        hooks = self.before_step
         for k in range(self.substeps):
+            for hook in hooks:
+                hook()
             mujoco.mj_step(model, data)
             self.contacts.update()
             samples[k] = data.qpos[pos]
             times[k] = data.time
         self.distances.update_batch(times, samples)
+        for monitor in self.monitors:
+            monitor.update_batch(times, samples)
         if not np.all(np.isfinite(data.qpos)):
             raise SimulationError(f"physics diverged at t = {data.time:.3f} s (non-finite qpos)")
         bad = [name for name, k in _INSTABILITY.items() if data.warning[k].number]
