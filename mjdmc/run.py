@@ -15,7 +15,11 @@ one row per control step (T steps, N agents), the arrays of `timeseries.npz`
   controller's telemetry (`mjdmc.control.protocol`; NaN / False where a
   controller reports nothing): `solve_time` (T, N, 4) computation time per
   agent and axis [s], `constraint_active` (T, N, 3) whether x, y, z carried
-  an output constraint, `desired` (T, N, 4) the desired (x, y, z, psi).
+  an output constraint, `desired` (T, N, 4) the desired (x, y, z, psi); with `[sensing]`
+  (`mjdmc.sim.sensing`), what the controller flew on: `estimated_position`,
+  `estimated_velocity`, `estimated_euler` (T, N, 3).  The sensors, radio, faults and air of
+  `mjdmc.realism` add their metrics (estimation error, messages, faults, landings, safety among
+  the agents still flying).
 """
 
 from __future__ import annotations
@@ -30,6 +34,7 @@ import numpy as np
 from mjdmc.control.protocol import COUNTERS, StepTelemetry, TeamController, controller_factory, telemetry_of
 from mjdmc.errors import ConfigError
 from mjdmc.plant.scene import SceneConfig, build_scene
+from mjdmc.realism import Realism
 from mjdmc.scenario import Scenario, load_scenario
 from mjdmc.sim.loop import fly
 from mjdmc.sim.metrics import summarise
@@ -117,12 +122,14 @@ def simulate(scenario: Scenario, on_step: Callable[[], None] | None = None, cont
     team = controller if controller is not None else controller_factory(scenario.controller)(scenario, scene)
     sim = make_plant(scenario.plant, scene, control_period=scenario.control.sample_time,
                      safety_distance=2 * scenario.avoidance.safety_radius)
+    realism = Realism(scenario, scene, sim, team)  # sensors, radio, faults, air: nothing at their defaults
+    flown = realism.controller
     for observer in observers:
         observer.start(scenario, scene, sim)
     telemetry = TelemetryLog(scene.n_agents)
 
     def each_step(t, states, inputs):
-        report = telemetry_of(team)
+        report = telemetry_of(flown)
         telemetry.append(report)
         for observer in observers:
             observer.step(t, states, inputs, report)
@@ -130,9 +137,10 @@ def simulate(scenario: Scenario, on_step: Callable[[], None] | None = None, cont
             on_step()
 
     wall = time.perf_counter()
-    trajectory = fly(sim, team, scenario.duration, each_step).arrays()
+    trajectory = fly(sim, flown, scenario.duration, each_step, sensing=realism.sensing).arrays()
     wall = time.perf_counter() - wall
     trajectory.update(telemetry.arrays())
+    trajectory.update(realism.arrays())
     for observer in observers:
         observer.close()
     n = scene.n_agents
@@ -141,4 +149,5 @@ def simulate(scenario: Scenario, on_step: Callable[[], None] | None = None, cont
     metrics["controller"] = scenario.controller
     metrics["seed"] = scenario.seed
     metrics["start_jitter_m"] = scenario.start_jitter
+    metrics.update(realism.metrics(trajectory, sim, metrics))
     return RunResult(scenario, metrics, trajectory, team, sim)

@@ -6,11 +6,14 @@ in one line (`ConfigError`).  Schema (defaults are Table 6.1's):
     name = "case2"                 # required
     duration = 200.0               # simulated seconds, required
     controller = "dmc"             # a registered controller (mjdmc.control.protocol)
-    seed = 0                       # seeds the start jitter (the only randomness)
+    seed = 0                       # seeds every random draw: start jitter, sensor noise, losses, gusts
     start_jitter = 0.0             # [m] std. dev. of a random x-y offset of every start (0: none)
     description = "..."            # optional
     plant = "mujoco"               # | "linear" | "nonlinear": the thesis' models (mjdmc.sim.plant)
-    [physics]     timestep = 0.002
+    [physics]     timestep = 0.002,
+                  the air (MuJoCo only; all off by default, mjdmc.sim.aerodynamics):
+                  wind = [vx, vy, vz] [m/s], gust = std. dev. [m/s] (seeded), gust_time = 1.0 [s],
+                  drag = false (linear rotor drag), ground_effect = false, downwash = false
     [control]     sample_time = 0.05, prediction_horizon = 180, control_horizon = 2,
                   move_suppression = 1.001 | {x, y, z, psi}, setpoint_filter = 0.6,
                   barrier_weight = 1.0, torque_limit = 12.0, thrust_limit = 20.0,
@@ -33,6 +36,16 @@ in one line (`ConfigError`).  Schema (defaults are Table 6.1's):
                   z_min = 0 that (5.14) has), params = {...} (a registered rule's own parameters)
     [[agents]]    start = [x, y, z, psi]      (at least one)
     [[obstacles]] center = [x, y, z], radius = r
+    [sensing]     (absent: the controller reads the exact state; mjdmc.sim.sensing)
+                  position_noise = 0.0 [m], velocity_noise = 0.0 [m/s], attitude_noise = 0.0 [rad],
+                  rate_noise = 0.0 [rad/s], acceleration_noise = 0.0 [m/s^2] (white, seeded),
+                  rate = the position fix [Hz] (1/rate a whole number of control periods; default
+                  every period), estimator = "none" | "kalman" (mjdmc.control.estimation)
+    [communication] delay = 0.0 [s] (whole control periods), loss = 0.0 (probability per message,
+                  seeded), burst = 1 (consecutive messages per loss), range = [m] (default: none)
+                  (the DMC team's messages: mjdmc.control.multiagent.channel)
+    [[faults]]    agent = 1-based, time = [s], kind = "motor_out" | "silent" | "frozen" | "hover"
+                  (mjdmc.faults; motor_out on MuJoCo only)
 
 Overrides: `key.path=value` where value is a TOML value (a bare word is a
 string); list items are addressed by 1-based position, as agents are
@@ -67,15 +80,19 @@ from mjdmc.control.avoidance import CASE_METHODS, AvoidanceConfig
 from mjdmc.control.dmc.config import DmcConfig
 from mjdmc.control.feedback.limits import ControlLimits
 from mjdmc.control.feedback.linear_model import AXES
+from mjdmc.control.multiagent.channel import CommunicationConfig
 from mjdmc.control.multiagent.consensus import validate_adjacency
 from mjdmc.control.multiagent.formation import FormationConfig, altitudes
 from mjdmc.control.multiagent.team import dmc_controller  # noqa: F401  (registers the "dmc" controller)
 from mjdmc.control.protocol import controller_factory
 from mjdmc.errors import ConfigError
+from mjdmc.faults import Fault, validate_faults
 from mjdmc.plant.scene import Obstacle
 from mjdmc.resources import resolve_scenario
+from mjdmc.sim.aerodynamics import AeroConfig
 from mjdmc.sim.loop import whole_periods
 from mjdmc.sim.plant import PLANTS
+from mjdmc.sim.sensing import SensingConfig
 
 NUMBER = "a number"
 INTEGER = "an integer"
@@ -84,7 +101,12 @@ STRING = "a string"
 SCHEMA: dict[str, Any] = {
     "name": STRING, "duration": NUMBER, "seed": INTEGER, "start_jitter": NUMBER, "description": STRING,
     "controller": STRING, "plant": STRING,
-    "physics": {"timestep": NUMBER},
+    "physics": {"timestep": NUMBER, "wind": "vector3", "gust": NUMBER, "gust_time": NUMBER, "drag": "boolean",
+                "ground_effect": "boolean", "downwash": "boolean"},
+    "sensing": {"position_noise": NUMBER, "velocity_noise": NUMBER, "attitude_noise": NUMBER, "rate_noise": NUMBER,
+                "acceleration_noise": NUMBER, "rate": NUMBER, "estimator": STRING},
+    "communication": {"delay": NUMBER, "loss": NUMBER, "burst": INTEGER, "range": NUMBER},
+    "faults": [{"agent": INTEGER, "time": NUMBER, "kind": STRING}],
     "control": {"sample_time": NUMBER, "prediction_horizon": INTEGER, "control_horizon": INTEGER,
                 "move_suppression": "lambda", "setpoint_filter": NUMBER, "barrier_weight": NUMBER,
                 "torque_limit": NUMBER, "thrust_limit": NUMBER, "solver": STRING,
@@ -131,6 +153,11 @@ class Scenario:
             written.  Used to measure how sensitive an outcome is.
         plant: what flies: "mujoco" (rigid bodies), "linear" (3.27)-(3.30)
             or "nonlinear" (3.26) (`mjdmc.sim.plant`).
+        sensing: the sensors and estimator between the plant and the controller
+            (`mjdmc.sim.sensing`); None: the controller reads the exact state.
+        communication: the DMC team's radio (`mjdmc.control.multiagent.channel`).
+        faults: failing agents (`mjdmc.faults`).
+        aero: the air of `[physics]` (`mjdmc.sim.aerodynamics`).
     """
 
     name: str
@@ -147,6 +174,10 @@ class Scenario:
     start_jitter: float = 0.0
     description: str = ""
     plant: str = "mujoco"
+    sensing: SensingConfig | None = None
+    communication: CommunicationConfig = CommunicationConfig()
+    faults: tuple[Fault, ...] = ()
+    aero: AeroConfig = AeroConfig()
 
     def flown_starts(self) -> tuple:
         """The starts with the seeded x-y jitter applied (the starts themselves when it is 0)."""
@@ -464,6 +495,7 @@ def scenario_from_tree(tree: dict) -> Scenario:
     plant = tree.get("plant", "mujoco")
     if plant not in PLANTS:
         raise ConfigError(f"plant: expected one of {PLANTS}, got {plant!r}")
+    sensing, communication, faults, aero = _realism(tree, n, control.sample_time, plant)
     obstacles = tuple(Obstacle(tuple(float(v) for v in o["center"]), float(o["radius"]))
                       for o in tree.get("obstacles", []))
     controller = tree.get("controller", "dmc")
@@ -471,4 +503,30 @@ def scenario_from_tree(tree: dict) -> Scenario:
     return Scenario(name=tree["name"], starts=starts, adjacency=tuple(map(tuple, adjacency)), controller=controller,
                     formation=formation, control=control, avoidance=avoidance, obstacles=obstacles,
                     duration=float(tree["duration"]), timestep=timestep,
-                    seed=int(seed), start_jitter=jitter, description=tree.get("description", ""), plant=plant)
+                    seed=int(seed), start_jitter=jitter, description=tree.get("description", ""), plant=plant,
+                    sensing=sensing, communication=communication, faults=faults, aero=aero)
+
+
+def _realism(tree: dict, n_agents: int, sample_time: float,
+             plant: str) -> tuple[SensingConfig | None, CommunicationConfig, tuple[Fault, ...], AeroConfig]:
+    """`[sensing]`, `[communication]`, `[[faults]]` and the air of `[physics]`, validated (types are
+    checked by the schema; ranges here, naming the dotted key)."""
+    physics = tree.get("physics", {})
+    aero = AeroConfig(wind=tuple(float(v) for v in physics.get("wind", (0.0, 0.0, 0.0))),
+                      gust=float(physics.get("gust", 0.0)), gust_time=float(physics.get("gust_time", 1.0)),
+                      drag=physics.get("drag", False), ground_effect=physics.get("ground_effect", False),
+                      downwash=physics.get("downwash", False))
+    aero.validate(plant)
+    sensing = None
+    if "sensing" in tree:
+        table = dict(tree["sensing"])
+        sensing = SensingConfig(**{k: (v if k == "estimator" else float(v)) for k, v in table.items()})
+        sensing.validate(sample_time)
+    table = dict(tree.get("communication", {}))
+    communication = CommunicationConfig(delay=float(table.get("delay", 0.0)), loss=float(table.get("loss", 0.0)),
+                                        burst=table.get("burst", 1),
+                                        range=float(table["range"]) if "range" in table else None)
+    communication.validate(sample_time)
+    faults = tuple(Fault(agent=f["agent"], time=float(f["time"]), kind=f["kind"]) for f in tree.get("faults", []))
+    validate_faults(faults, n_agents, plant)
+    return sensing, communication, faults, aero

@@ -31,6 +31,7 @@ from mjdmc.control.protocol import StepTelemetry
 from mjdmc.plant.quad import load_quad_params
 from mjdmc.plant.scene import SceneConfig, build_scene
 from mjdmc.plant.state import AgentStates
+from mjdmc.realism import configured_keys
 from mjdmc.run import TelemetryLog
 from mjdmc.scenario import Scenario, load_scenario
 from mjdmc.sim.loop import Trajectory, whole_periods
@@ -65,6 +66,10 @@ class MjdmcParallelEnv(ParallelEnv):
                  reward: RewardFunction | None = None):
         self.scenario = scenario = as_scenario(scenario)
         n = len(scenario.starts)
+        unsupported = configured_keys(scenario)
+        if unsupported:
+            raise ConfigError(f"{unsupported[0]}: not flown by the environments (yet): sensors, radio, faults and air "
+                              f"are `mjdmc run`'s and the campaigns' (mjdmc.realism)")
         self.action_kind = check_action(action, scenario.plant)
         if reward is not None and not callable(reward):
             raise ConfigError(f"reward: expected a callable reward(outcome) -> {{agent: float}}, got {reward!r:.60}")

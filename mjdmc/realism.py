@@ -1,0 +1,164 @@
+"""What a run adds to the ideal world of the thesis: sensors, radio, faults and air (Chapter 8's questions).
+
+`Realism(scenario, scene, plant, team)` wires, from the scenario's `[sensing]`,
+`[communication]`, `[[faults]]` and `[physics]` air keys:
+
+- the sensing layer between the plant's state and the controller (`mjdmc.sim.sensing`, with an
+  estimator of `mjdmc.control.estimation`), given to `fly` as `sensing`;
+- the message channel of the DMC team (`mjdmc.control.multiagent.channel`, `DmcTeam.channel`);
+- the faults: `motor_out` before every physics step (`mjdmc.sim.motor_out`), `silent` and
+  `frozen` in the channel, `hover` by a failsafe position hold (`mjdmc.control.fallback`), which
+  is then the controller that flies;
+- the air (`mjdmc.sim.aerodynamics`), before every physics step;
+- the safety verdict among the agents still flying (`mjdmc.sim.flying`).
+
+Nothing is wired for what the scenario leaves at its defaults: a scenario without these keys
+flies exactly as before (`tests/test_fast_path.py`).  `metrics()` adds to every run's metrics
+(`mjdmc.sim.metrics.summarise`):
+
+- `estimation_error`: RMS and max over all agents and control steps of the estimate's error,
+  position [m] (Euclidean), velocity [m/s], attitude [rad] (Euclidean over the three wrapped
+  Euler angle errors); 0 when the controller reads the exact state;
+- `messages` (DMC team; None for another controller): edge messages sent, delivered, lost, out
+  of range, silenced, the age of the messages in use (mean, max) [s] and the edge-steps
+  without a message (`mjdmc.control.multiagent.channel.ChannelStats`); without a channel every
+  message is delivered at once (age 0);
+- `faults`: each fault (agent, time_s, kind) and whether the run reached its time (`applied`);
+- `ground_contacts` (physics steps in which an agent that had flown touched the ground) and
+  `fallen_agents` (those agents, 1-based): counted, never part of the safety verdict;
+- `safe_among_flying` and `flying` (closest pair, violation times, contacts): the campaign's
+  safety verdict over the agents still flying (without `motor_out` faults: all of them, the
+  same verdict as `mjdmc.apps.campaign.is_safe`);
+- `largest_downwash_n`: the largest downwash force on any quad [N] (None without downwash).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from mjdmc.control.estimation import wrap_angle
+from mjdmc.control.fallback import HoverFallback
+from mjdmc.control.feedback.state_feedback import StateFeedback, design_feedback
+from mjdmc.control.multiagent.channel import Channel
+from mjdmc.control.protocol import TeamController
+from mjdmc.errors import ConfigError
+from mjdmc.faults import MESSAGE_FAULTS, fault_times
+from mjdmc.plant.scene import Scene
+from mjdmc.sim.aerodynamics import Aerodynamics
+from mjdmc.sim.flying import FlyingDistances, flying_contacts
+from mjdmc.sim.motor_out import MotorOut
+from mjdmc.sim.plant import Plant
+from mjdmc.sim.sensing import StateSensing, make_sensing
+
+
+class Realism:
+    """The sensing, channel, fault and air pieces of one run (module docstring)."""
+
+    def __init__(self, scenario, scene: Scene, plant: Plant, team: TeamController):
+        n, dt, seed = scene.n_agents, scenario.control.sample_time, scenario.seed
+        faults = scenario.faults
+        self.faults, self.duration = faults, scenario.duration
+        self.team = team
+        self.sensing: StateSensing | None = make_sensing(scenario.sensing, plant, dt, seed)
+        self.motor_out = MotorOut(scene, faults) if any(f.kind == "motor_out" for f in faults) else None
+        self.aero = Aerodynamics(scene, scenario.aero, seed) if scenario.aero.enabled else None
+        for hook in (self.motor_out, self.aero):  # the air sees the failed rotor's zero thrust
+            if hook is not None:
+                plant.before_step.append(hook.before_step)
+        self.stopped = fault_times(faults, "motor_out", n)
+        self.flying = None
+        if np.isfinite(self.stopped).any():
+            self.flying = FlyingDistances(scene, 2 * scenario.avoidance.safety_radius, self.stopped)
+            plant.monitors.append(self.flying)
+        self.channel: Channel | None = None
+        message_faults = [f for f in faults if f.kind in MESSAGE_FAULTS]
+        if not scenario.communication.ideal or message_faults:
+            if not (hasattr(team, "channel") and hasattr(team, "network")):
+                key = "communication" if not scenario.communication.ideal else \
+                    f"faults.{faults.index(message_faults[0]) + 1}.kind"
+                raise ConfigError(f"{key}: the controller {scenario.controller!r} sends no messages (only the DMC "
+                                  f"team's go through the channel)")
+            self.channel = Channel(team.network, scenario.communication, dt, seed, faults,
+                                   true_positions=lambda: plant.observe().position)
+            team.channel = self.channel
+        self.controller: TeamController = team
+        if any(f.kind == "hover" for f in faults):
+            quad = scene.quad
+            self.controller = HoverFallback(team, faults, StateFeedback(design_feedback(quad.mass, quad.gravity)),
+                                            scenario.control.limits, n)
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """The time series the realism adds to the trajectory (`estimated_*` with sensing)."""
+        return {} if self.sensing is None else self.sensing.estimates()
+
+    def metrics(self, trajectory: dict, plant: Plant, metrics: dict) -> dict:
+        """The metrics of the module docstring, from the run's `trajectory` and `metrics`."""
+        counts = plant.contacts.counts
+        out = {"estimation_error": estimation_error(trajectory),
+               "messages": self._messages(len(trajectory["time"])),
+               "faults": [{"agent": f.agent, "time_s": float(f.time), "kind": f.kind,
+                           "applied": bool(f.time < self.duration)} for f in self.faults],
+               "ground_contacts": getattr(counts, "ground_steps", 0),
+               "fallen_agents": sorted(getattr(counts, "ground_agents", ())),
+               "largest_downwash_n": self.aero.largest_downwash if self.aero is not None and
+               self.aero.config.downwash else None}
+        if self.flying is None:
+            flying = {"min_pair_distance_m": metrics["min_pair_distance_m"],
+                      "safety_violation_s": metrics["safety_violation_s"],
+                      "obstacle_violation_s": metrics["obstacle_violation_s"],
+                      "quad_contacts": metrics["quad_contacts"], "obstacle_contacts": metrics["obstacle_contacts"]}
+        else:
+            d = self.flying.monitor
+            quad, obstacle = flying_contacts(counts, self.stopped)
+            flying = {"min_pair_distance_m": d.min_pair_distance if d.min_pair else None,
+                      "safety_violation_s": d.safety_violation_time, "obstacle_violation_s": d.obstacle_violation_time,
+                      "quad_contacts": quad, "obstacle_contacts": obstacle}
+        out["flying"] = flying
+        out["safe_among_flying"] = bool(flying["safety_violation_s"] == 0 and flying["obstacle_violation_s"] == 0
+                                        and flying["quad_contacts"] == 0 and flying["obstacle_contacts"] == 0)
+        return out
+
+    def _messages(self, steps: int) -> dict | None:
+        if self.channel is not None:
+            return self.channel.stats.summary()
+        network = getattr(self.team, "network", None)
+        if network is None:
+            return None
+        edges = int(np.sum(network.degree)) * steps
+        return {"sent": edges, "delivered": edges, "lost": 0, "out_of_range": 0, "silenced": 0,
+                "age_mean_s": 0.0 if edges else None, "age_max_s": 0.0 if edges else None,
+                "edge_steps_without_message": 0}
+
+
+def configured_keys(scenario) -> list[str]:
+    """The scenario keys of this module that are not at their defaults (e.g. `["sensing", "faults"]`)."""
+    keys = []
+    if scenario.sensing is not None:
+        keys.append("sensing")
+    if not scenario.communication.ideal:
+        keys.append("communication")
+    if scenario.faults:
+        keys.append("faults")
+    if scenario.aero.enabled:
+        keys.append("physics.wind" if scenario.aero.air else
+                    "physics.ground_effect" if scenario.aero.ground_effect else "physics.downwash")
+    return keys
+
+
+def estimation_error(trajectory: dict) -> dict[str, float]:
+    """RMS and max of the estimate's error (position [m], velocity [m/s], attitude [rad]) over all
+    agents and control steps; 0 without estimates (the controller read the exact state)."""
+    out = {}
+    for name, key, unit in (("position", "position", "m"), ("velocity", "velocity", "mps"),
+                            ("attitude", "euler", "rad")):
+        estimate = trajectory.get(f"estimated_{key}")
+        if estimate is None or not len(estimate):
+            out[f"{name}_rms_{unit}"] = out[f"{name}_max_{unit}"] = 0.0
+            continue
+        diff = estimate - trajectory[key]
+        if key == "euler":
+            diff = wrap_angle(diff)
+        error = np.linalg.norm(diff, axis=-1)
+        out[f"{name}_rms_{unit}"] = float(np.sqrt(np.mean(error ** 2)))
+        out[f"{name}_max_{unit}"] = float(error.max())
+    return out

@@ -1,0 +1,461 @@
+"""Sensors and estimation, the message channel, faults and the air (issue 14; docs/robustness.md).
+
+Every key is validated in one line naming it; at their defaults nothing changes (also
+`tests/test_fast_path.py`); each effect is measured on a small flight against the same flight
+without it.
+"""
+
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pytest
+
+from mjdmc import OutputRows, register_avoidance_rule
+from mjdmc.apps.cli import main
+from mjdmc.control.estimation import rotation_matrices
+from mjdmc.control.feedback.hold import PositionHold
+from mjdmc.control.multiagent.channel import CHANNEL_STREAM, Channel, CommunicationConfig
+from mjdmc.control.multiagent.network import Broadcasts, Network
+from mjdmc.errors import ConfigError
+from mjdmc.faults import Fault
+from mjdmc.plant.state import quat_to_euler
+from mjdmc.run import load_scenario, simulate
+from mjdmc.sim.aerodynamics import downwash_forces, quat_matrices
+from mjdmc.sim.contacts import ContactCounts
+from mjdmc.sim.flying import FlyingDistances, flying_contacts
+
+ROOT = Path(__file__).resolve().parents[1]
+CASE2 = str(ROOT / "scenarios" / "thesis" / "case2.toml")
+NOISE = ["sensing.position_noise=0.05", "sensing.velocity_noise=0.05", "sensing.attitude_noise=0.01",
+         "sensing.rate_noise=0.01", "sensing.rate=10"]
+HOVER = """name = "hover"
+duration = 10.0
+[formation]
+shape = "ring"
+radius = 1.0
+altitude = 5.0
+[topology]
+adjacency = [[0]]
+[[agents]]
+start = [1.0, 2.0, 5.0, 0.2]
+"""
+# a quad 2 m above another, and one 10 m to the side of the lower one, all hovering (not at the origin)
+STACK = """name = "stack"
+duration = 8.0
+[formation]
+shape = "ring"
+radius = 1.0
+altitude = 5.0
+[topology]
+adjacency = [[0, 1, 1], [1, 0, 1], [1, 1, 0]]
+[[agents]]
+start = [3.0, 4.0, 7.0, 0.0]
+[[agents]]
+start = [3.0, 4.0, 5.0, 0.0]
+[[agents]]
+start = [13.0, 4.0, 5.0, 0.0]
+"""
+
+
+@pytest.fixture
+def hover_file(tmp_path):
+    path = tmp_path / "hover.toml"
+    path.write_text(HOVER)
+    return str(path)
+
+
+@pytest.fixture
+def stack_file(tmp_path):
+    path = tmp_path / "stack.toml"
+    path.write_text(STACK)
+    return str(path)
+
+
+def hold(feedback, targets):
+    return PositionHold(feedback, np.asarray(targets, dtype=float))
+
+
+# -- validation ---------------------------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("override, message", [
+    ("sensing.position_noise=-0.1", "sensing.position_noise: expected a number >= 0 [m], got -0.1"),
+    ("sensing.velocity_noise=-1", "sensing.velocity_noise: expected a number >= 0 [m/s]"),
+    ("sensing.attitude_noise=-1", "sensing.attitude_noise: expected a number >= 0 [rad]"),
+    ("sensing.rate_noise=-1", "sensing.rate_noise: expected a number >= 0 [rad/s]"),
+    ("sensing.acceleration_noise=-1", "sensing.acceleration_noise: expected a number >= 0"),
+    ("sensing.position_noise=loud", "sensing.position_noise: expected a number, got 'loud'"),
+    ("sensing.rate=0", "sensing.rate: expected a rate"),
+    ("sensing.rate=7", "sensing.rate: expected a rate .* got 7"),
+    ("sensing.rate=40", "sensing.rate: expected a rate .* got 40"),
+    ("sensing.estimator=ekf", "sensing.estimator: expected one of ['none', 'kalman'], got 'ekf'"),
+    ("sensing.lag=1", "sensing.lag: unknown key"),
+    ("communication.delay=-0.1", "communication.delay: expected a number of seconds >= 0"),
+    ("communication.delay=0.07", "communication.delay: expected a whole number of control periods"),
+    ("communication.loss=1.5", "communication.loss: expected a probability in [0, 1], got 1.5"),
+    ("communication.loss=-0.1", "communication.loss: expected a probability"),
+    ("communication.burst=0", "communication.burst: expected an integer >= 1"),
+    ("communication.burst=1.5", "communication.burst: expected an integer, got 1.5"),
+    ("communication.range=0", "communication.range: expected a positive number of metres, got 0"),
+    ("communication.jitter=1", "communication.jitter: unknown key"),
+    ("faults=[{agent = 0, time = 1.0, kind = \"silent\"}]", "faults.1.agent: expected an agent number 1..4, got 0"),
+    ("faults=[{agent = 5, time = 1.0, kind = \"silent\"}]", "faults.1.agent: expected an agent number 1..4, got 5"),
+    ("faults=[{agent = 1, time = -1.0, kind = \"silent\"}]", "faults.1.time: expected a number of seconds >= 0"),
+    ("faults=[{agent = 1, time = 1.0, kind = \"crash\"}]", "faults.1.kind: expected one of"),
+    ("faults=[{agent = 1, time = 1.0}]", "faults.1.kind: missing"),
+    ("faults=[{agent = 1.5, time = 1.0, kind = \"silent\"}]", "faults.1.agent: expected an integer"),
+    ("faults=[{agent = 2, time = 1.0, kind = \"hover\"}, {agent = 2, time = 3.0, kind = \"hover\"}]",
+     "faults.2: agent 2 already has a 'hover' fault"),
+    ("faults=[{agent = 1, time = 1.0, kind = \"silent\", why = 1}]", "faults.1.why: unknown key"),
+    ("physics.wind=[1.0, 2.0]", "physics.wind: expected a list of 3 numbers, got 2"),
+    ("physics.gust=-1", "physics.gust: expected a number >= 0"),
+    ("physics.gust_time=0", "physics.gust_time: expected a positive number of seconds"),
+    ("physics.drag=1", "physics.drag: expected true or false, got 1"),
+    ("physics.ground_effect=yes", "physics.ground_effect: expected true or false"),
+    ("physics.downwash=0", "physics.downwash: expected true or false"),
+])
+def test_every_key_is_checked_in_one_line_naming_it(capsys, override, message):
+    assert main(["run", CASE2, "--set", override, "--duration", "0.1", "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1
+    assert all(part in err for part in message.split(" .* ")), err  # " .* ": parts in this order
+
+
+@pytest.mark.parametrize("override, message", [
+    ("faults=[{agent = 1, time = 1.0, kind = \"motor_out\"}]", "faults.1.kind: \"motor_out\" needs plant = \"mujoco\""),
+    ("physics.wind=[3.0, 0.0, 0.0]", "physics.wind: needs plant = \"mujoco\""),
+    ("physics.downwash=true", "physics.downwash: needs plant = \"mujoco\""),
+])
+def test_what_the_thesis_models_cannot_fly_is_refused(capsys, override, message):
+    assert main(["run", CASE2, "--set", "plant=linear", "--set", override, "--duration", "0.1", "--quiet"]) == 2
+    assert message in capsys.readouterr().err
+
+
+def test_a_controller_without_messages_cannot_have_a_channel(feedback):
+    scenario = load_scenario(CASE2, ["duration=0.1", "communication.delay=0.05"])
+    with pytest.raises(ConfigError, match="communication: the controller 'dmc' sends no messages"):
+        simulate(scenario, controller=hold(feedback, np.array(scenario.starts)))
+    silent = load_scenario(CASE2, ["duration=0.1", 'faults=[{agent = 2, time = 0.0, kind = "silent"}]'])
+    with pytest.raises(ConfigError, match="faults.1.kind: the controller"):
+        simulate(silent, controller=hold(feedback, np.array(silent.starts)))
+
+
+def test_keys_reach_the_scenario_and_its_resolved_copy():
+    s = load_scenario(CASE2, [*NOISE, "sensing.estimator=kalman", "communication.delay=0.1", "communication.loss=0.2",
+                              "communication.burst=3", "communication.range=25", "physics.wind=[3.0, 0.0, 0.5]",
+                              "physics.gust=1.0", "physics.drag=true", "physics.downwash=true",
+                              'faults=[{agent = 1, time = 5.0, kind = "motor_out"}]'])
+    assert s.sensing.position_noise == 0.05 and s.sensing.rate == 10 and s.sensing.estimator == "kalman"
+    assert s.communication == CommunicationConfig(0.1, 0.2, 3, 25.0)
+    assert s.aero.wind == (3.0, 0.0, 0.5) and s.aero.gust == 1.0 and s.aero.drag and s.aero.downwash
+    assert not s.aero.ground_effect
+    assert s.faults == (Fault(1, 5.0, "motor_out"),)
+    assert load_scenario(CASE2).sensing is None
+
+
+# -- defaults and the identity of the layers ----------------------------------------------------------------------
+
+def test_noise_free_sensors_without_estimator_fly_the_exact_state():
+    """[sensing] at zero noise reads MuJoCo's sensors (after mj_forward) instead of qpos: the same flight."""
+    plain = simulate(load_scenario(CASE2, ["duration=1.5"]))
+    sensed = simulate(load_scenario(CASE2, ["duration=1.5", "sensing.estimator=none"]))
+    for key in ("position", "euler", "inputs"):
+        np.testing.assert_allclose(sensed.trajectory[key], plain.trajectory[key], rtol=0, atol=1e-8, err_msg=key)
+    np.testing.assert_allclose(sensed.trajectory["estimated_position"], plain.trajectory["position"], atol=1e-9)
+    assert sensed.metrics["estimation_error"]["position_max_m"] < 1e-9
+
+
+def test_an_ideal_channel_delivers_what_the_network_delivers():
+    plain = simulate(load_scenario(CASE2, ["duration=1"]))
+    # a range no pair reaches and a fault after the end: the channel is there, nothing is held back
+    channel = simulate(load_scenario(CASE2, ["duration=1", "communication.range=1000",
+                                             'faults=[{agent = 2, time = 50.0, kind = "frozen"}]']))
+    for key in ("position", "euler", "inputs", "desired"):
+        np.testing.assert_array_equal(channel.trajectory[key], plain.trajectory[key], err_msg=key)
+    assert channel.metrics["messages"]["delivered"] == plain.metrics["messages"]["delivered"] == 20 * 8
+    assert channel.metrics["messages"]["age_max_s"] == 0.0
+
+
+@pytest.mark.parametrize("overrides", [
+    [*NOISE, "sensing.estimator=kalman"],
+    ["communication.delay=0.1", "communication.loss=0.3", "communication.burst=2"],
+    ["physics.wind=[2.0, 1.0, 0.0]", "physics.gust=0.5", "physics.drag=true", "physics.ground_effect=true",
+     "physics.downwash=true"],
+    ['faults=[{agent = 1, time = 0.5, kind = "hover"}, {agent = 2, time = 0.3, kind = "silent"}, '
+     '{agent = 3, time = 0.4, kind = "frozen"}, {agent = 4, time = 0.6, kind = "motor_out"}]'],
+])
+def test_both_engines_stay_identical_and_runs_repeat(overrides):
+    runs = [simulate(load_scenario(CASE2, ["duration=1.5", f"control.engine={engine}", *overrides]))
+            for engine in ("per_agent", "batched", "batched")]
+    for run in runs[1:]:
+        for key in ("position", "euler", "inputs", "desired"):
+            np.testing.assert_array_equal(run.trajectory[key], runs[0].trajectory[key], err_msg=key)
+    other_seed = simulate(load_scenario(CASE2, ["duration=1.5", "seed=7", *overrides]))
+    random = any(o.startswith(("sensing", "communication.loss", "physics.gust")) for o in overrides)
+    assert random == (not np.array_equal(other_seed.trajectory["position"], runs[0].trajectory["position"]))
+
+
+# -- sensing and estimation ---------------------------------------------------------------------------------------
+
+def test_the_rotation_of_the_estimator_is_mujocos():
+    rng = np.random.default_rng(3)
+    quat = rng.normal(size=(20, 4))
+    quat /= np.linalg.norm(quat, axis=1, keepdims=True)
+    expected = np.empty((20, 9))
+    for k, q in enumerate(quat):
+        mujoco.mju_quat2Mat(expected[k], q)
+    np.testing.assert_allclose(rotation_matrices(quat_to_euler(quat)).reshape(20, 9), expected, atol=1e-12)
+    np.testing.assert_allclose(quat_matrices(quat).reshape(20, 9), expected, atol=1e-12)
+
+
+def test_the_kalman_filter_converges_on_a_hovering_quad_with_noise(hover_file):
+    """5 cm position fixes at 10 Hz, 5 cm/s velocity, 0.01 rad attitude, 0.01 rad/s gyro noise on a quad
+    hovering at 5 m: after 2 s the filter's position error is below 3 cm RMS and 8 cm at worst (the raw
+    fix: 8.7 cm RMS in 3-D), its velocity error below 3 cm/s RMS."""
+    errors = {}
+    for estimator in ("none", "kalman"):
+        run = simulate(load_scenario(hover_file, [*NOISE, f"sensing.estimator={estimator}"]))
+        tr = run.trajectory
+        late = tr["time"] >= 2.0
+        position = np.linalg.norm(tr["estimated_position"] - tr["position"], axis=-1)[late]
+        velocity = np.linalg.norm(tr["estimated_velocity"] - tr["velocity"], axis=-1)[late]
+        errors[estimator] = (np.sqrt(np.mean(position ** 2)), position.max(), np.sqrt(np.mean(velocity ** 2)))
+        assert np.abs(tr["position"][:, 0] - [1.0, 2.0, 5.0]).max() < 0.3  # it hovers
+    rms, worst, velocity = errors["kalman"]
+    assert rms < 0.03 and worst < 0.08 and velocity < 0.03, errors
+    assert 0.07 < errors["none"][0] < 0.10  # the raw fix: sqrt(3) x 5 cm
+    assert rms < 0.4 * errors["none"][0]
+
+
+def test_the_noise_is_the_configured_one(hover_file):
+    run = simulate(load_scenario(hover_file, ["duration=4", "sensing.position_noise=0.05", "sensing.attitude_noise=0.02",
+                                              "sensing.estimator=none"]))
+    tr = run.trajectory
+    error = tr["estimated_position"] - tr["position"]
+    assert np.std(error) == pytest.approx(0.05, rel=0.15)  # one fix per control period (default rate)
+    assert np.std(tr["estimated_euler"] - tr["euler"]) == pytest.approx(0.02, rel=0.15)
+    held = simulate(load_scenario(hover_file, ["duration=4", "sensing.position_noise=0.05", "sensing.rate=5"]))
+    fixes = held.trajectory["estimated_position"][:, 0, 0]
+    assert np.all(fixes[1:4] == fixes[0]) and fixes[4] != fixes[0]  # a fix every 4 periods, held between
+
+
+# -- the channel ----------------------------------------------------------------------------------------------------
+
+def _messages(n, k, dt=0.05):
+    """What n agents send at step k: agent j at (100 j + k, 0, 0), so a message names its step."""
+    return Broadcasts(position=np.column_stack([100.0 * np.arange(n) + k, np.zeros(n), np.zeros(n)]),
+                      yaw=np.zeros(n), stamp=k * dt)
+
+
+def test_a_delayed_message_is_used_exactly_delay_later():
+    network = Network(np.array([[0, 1], [1, 0]]))
+    channel = Channel(network, CommunicationConfig(delay=0.15), 0.05, seed=0)
+    for k in range(10):
+        channel.transmit(_messages(2, k))
+        inbox = channel.deliver(np.array([0, 1]))
+        if k < 3:
+            assert len(inbox) == 0  # nothing has arrived yet
+        else:
+            np.testing.assert_array_equal(inbox.stamp, [(k - 3) * 0.05] * 2)
+            np.testing.assert_array_equal(inbox.position[:, 0], [100 + k - 3, k - 3])
+            np.testing.assert_array_equal(inbox.sender, [1, 0])
+    assert channel.stats.age_max == pytest.approx(0.15)
+
+
+def test_the_team_uses_the_delayed_messages():
+    """End to end: what the avoidance rule sees has the stamps of `delay` ago, in both engines."""
+    seen = []
+
+    class Spy:
+        wants_predictions = False
+
+        def __init__(self, config, context):
+            pass
+
+        def rows(self, knowledge):
+            seen.append((knowledge.time, knowledge.agents.tolist(), knowledge.inbox.stamp.copy()))
+            return OutputRows.none()
+
+    register_avoidance_rule("stamp_spy", Spy, replace=True)
+    for engine in ("per_agent", "batched"):
+        seen.clear()
+        simulate(load_scenario(CASE2, ["duration=0.5", "avoidance.method=stamp_spy", "communication.delay=0.1",
+                                       f"control.engine={engine}"]))
+        for time, agents, stamps in seen:
+            expected = 2 * len(agents) if time > 0.09 else 0  # every agent has two in-neighbours
+            assert len(stamps) == expected
+            assert np.allclose(stamps, time - 0.1)
+
+
+def test_a_lost_message_is_not_used():
+    """Replaying the channel's seeded draws: the inbox always holds the newest message that was not lost."""
+    network = Network(np.array([[0, 1, 1], [1, 0, 0], [1, 1, 0]]))
+    config = CommunicationConfig(loss=0.4)
+    channel = Channel(network, config, 0.05, seed=11)
+    draws = np.random.default_rng([11, CHANNEL_STREAM])
+    newest = np.full(5, np.nan)
+    lost_total = 0
+    for k in range(400):
+        channel.transmit(_messages(3, k))
+        lost = draws.random(5) < 0.4
+        lost_total += lost.sum()
+        newest[~lost] = k * 0.05
+        inbox = channel.deliver(np.arange(3))
+        np.testing.assert_array_equal(inbox.stamp, newest[~np.isnan(newest)])
+    assert channel.stats.lost == lost_total
+    assert lost_total / 2000 == pytest.approx(0.4, abs=0.03)
+
+
+def test_losses_come_in_bursts_of_the_configured_length():
+    network = Network(np.array([[0, 1], [0, 0]]))
+    channel = Channel(network, CommunicationConfig(loss=0.2, burst=4), 0.05, seed=5)
+    delivered = []
+    for k in range(4000):
+        channel.transmit(_messages(2, k))
+        delivered.append(channel.deliver(np.array([0])).stamp[0] == k * 0.05 if channel.has[0] else False)
+    lost = ~np.array(delivered)
+    runs = np.diff(np.flatnonzero(np.diff(np.r_[0, lost.astype(int), 0])))[::2]
+    if lost[-1]:
+        runs = runs[:-1]  # the run still going at the end
+    assert lost.mean() == pytest.approx(0.2, abs=0.03)
+    assert runs.min() >= 4 and np.all(runs % 4 == 0)  # bursts of 4, back to back at most
+
+
+def test_messages_beyond_the_range_are_not_delivered():
+    network = Network(np.array([[0, 1, 1], [1, 0, 0], [1, 0, 0]]))
+    channel = Channel(network, CommunicationConfig(range=150.0), 0.05, seed=0)
+    channel.transmit(_messages(3, 0))  # agents at x = 0, 100, 200: 0 and 2 are 200 m apart
+    inbox = channel.deliver(np.arange(3))
+    assert inbox.receiver.tolist() == [0, 1] and inbox.sender.tolist() == [1, 0]
+    assert channel.stats.out_of_range == 2
+
+
+def test_silent_and_frozen_senders():
+    network = Network(np.array([[0, 1, 1], [1, 0, 1], [1, 1, 0]]))
+    faults = (Fault(2, 0.2, "silent"), Fault(3, 0.2, "frozen"))
+    channel = Channel(network, CommunicationConfig(), 0.05, seed=0, faults=faults)
+    for k in range(10):
+        channel.transmit(_messages(3, k))
+    inbox = channel.deliver(np.array([0]))
+    from_silent, from_frozen = inbox.sender == 1, inbox.sender == 2
+    assert inbox.stamp[from_silent] == pytest.approx(0.15)  # its last message before going silent
+    assert inbox.stamp[from_frozen] == pytest.approx(0.15)  # the same old message, sent again and again
+    assert inbox.position[from_frozen, 0] == 200 + 3
+    assert channel.stats.silenced == 2 * 6  # two edges out of agent 2, six steps from t = 0.2 s
+
+
+# -- faults ---------------------------------------------------------------------------------------------------------
+
+def test_motor_out_makes_the_agent_fall_and_mujoco_records_its_ground_contact(hover_file):
+    two = HOVER.replace("adjacency = [[0]]", "adjacency = [[0, 1], [1, 0]]") + \
+        "[[agents]]\nstart = [6.0, 2.0, 5.0, 0.0]\n"
+    path = Path(hover_file).with_name("two.toml")
+    path.write_text(two)
+    faulty = simulate(load_scenario(str(path), ["duration=6", 'faults=[{agent = 1, time = 1.0, kind = "motor_out"}]']))
+    m, tr = faulty.metrics, faulty.trajectory
+    assert m["fallen_agents"] == [1] and m["ground_contacts"] > 0
+    assert min(faulty.simulation.contacts.counts.ground_first.values()) > 1.5  # 5 m of fall takes about 1 s
+    assert tr["position"][-1, 0, 2] < 0.5 and m["min_altitude_m"] < 0.3  # on the ground
+    assert np.all(tr["rotor_forces"][:, 0, 0] >= 0)  # the command is the controller's; the rotor gives none
+    assert abs(tr["position"][-1, 1, 2] - 5.0) < 0.5  # the other one flies on
+    assert m["faults"] == [{"agent": 1, "time_s": 1.0, "kind": "motor_out", "applied": True}]
+    assert m["safe_among_flying"]
+    healthy = simulate(load_scenario(str(path), ["duration=6"]))
+    assert healthy.metrics["fallen_agents"] == [] and healthy.metrics["ground_contacts"] == 0
+
+
+def test_a_hovering_agent_holds_its_place_and_keeps_sending():
+    run = simulate(load_scenario(CASE2, ["duration=12", 'faults=[{agent = 2, time = 4.0, kind = "hover"}]']))
+    tr = run.trajectory
+    at_fault = np.searchsorted(tr["time"], 4.0 - 1e-9)
+    held = tr["position"][at_fault:, 1]
+    # it was climbing at 2.9 m/s: it stops within about a metre and comes back to where it was
+    assert np.abs(held - held[0]).max() < 1.5 and np.abs(held[-1] - held[0]).max() < 0.2
+    assert np.linalg.norm(tr["velocity"][-1, 1]) < 0.2
+    plain = simulate(load_scenario(CASE2, ["duration=12"]))
+    assert np.abs(plain.trajectory["position"][at_fault:, 1] - held).max() > 3.0  # it would have flown on
+    np.testing.assert_allclose(tr["desired"][-1, 1, :3], held[0], atol=1e-12)
+    assert run.metrics["messages"]["silenced"] == 0
+
+
+def test_the_flying_verdict_leaves_out_stopped_agents(make_sim):
+    sim = make_sim([(0.0, 0.0, 0.0, 0.0), (5.0, 0.0, 0.0, 0.0), (10.0, 0.0, 0.0, 0.0)])
+    flying = FlyingDistances(sim.scene, 1.5, np.array([np.inf, 1.0, np.inf]))
+    times = np.array([0.5, 1.5])
+    positions = np.array([[[0, 0, 5.0], [1.0, 0, 5.0], [10, 0, 5.0]],    # 1 and 2 too close, before 2 stopped
+                          [[0, 0, 5.0], [0.5, 0, 5.0], [10, 0, 5.0]]])   # after: not counted
+    flying.update_batch(times, positions)
+    assert flying.monitor.min_pair_distance == pytest.approx(1.0)
+    assert flying.monitor.safety_violation_time == pytest.approx(sim.scene.model.opt.timestep)
+    counts = ContactCounts(quad_first={(1, 2): 1.2, (1, 3): 0.4}, obstacle_first={(2, 1): 2.0})
+    assert flying_contacts(counts, np.array([np.inf, 1.0, np.inf])) == (1, 0)
+
+
+# -- the air --------------------------------------------------------------------------------------------------------
+
+def test_downwash_pushes_the_quad_2_m_below_down_and_not_the_one_10_m_aside(stack_file, feedback):
+    """Measured: the lower quad, held by state feedback at 5 m, settles 0.46 m lower (1.40 N at first,
+    0.93 N at 2.46 m below); the quad 10 m to its side and the one above fly exactly as without it."""
+    targets = [[3, 4, 7, 0], [3, 4, 5, 0], [13, 4, 5, 0]]
+    runs = {on: simulate(load_scenario(stack_file, [f"physics.downwash={on}"]), controller=hold(feedback, targets))
+            for on in ("false", "true")}
+    drop = runs["false"].trajectory["position"] - runs["true"].trajectory["position"]
+    assert drop[-1, 1, 2] == pytest.approx(0.46, abs=0.03)
+    assert np.abs(drop[:, 1, :2]).max() < 1e-9  # straight down, no torque
+    assert np.all(drop[:, [0, 2]] == 0)
+    assert runs["true"].metrics["largest_downwash_n"] == pytest.approx(1.404, abs=0.002)
+    dz = np.array([[0, 0, 7.0], [0, 0, 5.0], [10, 0, 5.0], [0.21, 0, 5.0]])
+    force = downwash_forces(dz, np.ones(4), 2.0)
+    assert force[0] == 0 and force[2] == 0 and force[1] == pytest.approx(1.404, abs=0.002)
+    assert force[3] == pytest.approx(force[1] * np.exp(-0.5), rel=1e-6)  # one width beta = 0.21 m aside
+
+
+def test_wind_and_rotor_drag_push_the_quad_downwind(hover_file, feedback):
+    """3 m/s wind on a quad held at its place: body drag alone tilts it 0.011 rad into the wind
+    (0.22 N), with rotor drag 0.073 rad (1.45 N: + 2 kg x 0.206/s x 3 m/s)."""
+    target = [[1.0, 2.0, 5.0, 0.2]]
+    pitch = {}
+    for label, extra in (("calm", []), ("wind", ["physics.wind=[3.0, 0.0, 0.0]"]),
+                         ("drag", ["physics.wind=[3.0, 0.0, 0.0]", "physics.drag=true"])):
+        run = simulate(load_scenario(hover_file, ["duration=15", *extra]), controller=hold(feedback, target))
+        pitch[label] = run.trajectory["euler"][-1, 0, 1]
+        if label != "calm":
+            assert run.trajectory["position"][-1, 0, 0] > 1.3  # blown downwind (+x)
+    assert pitch["calm"] == pytest.approx(0.0, abs=1e-6)
+    assert pitch["wind"] == pytest.approx(-0.011, abs=0.002)
+    assert pitch["drag"] == pytest.approx(-0.073, abs=0.005)
+
+
+def test_the_ground_effect_lifts_a_quad_near_the_ground_only(hover_file, feedback):
+    low = ["agents.1.start=[1.0, 2.0, 0.0, 0.2]", "duration=10"]
+    target = [[1.0, 2.0, 0.1, 0.2]]
+    z = {on: simulate(load_scenario(hover_file, [*low, f"physics.ground_effect={on}"]),
+                      controller=hold(feedback, target)).trajectory["position"][-1, 0, 2] for on in ("false", "true")}
+    assert z["false"] == pytest.approx(0.1, abs=1e-3) and z["true"] > 0.3
+    high = {on: simulate(load_scenario(hover_file, [f"physics.ground_effect={on}"]),
+                         controller=hold(feedback, [[1.0, 2.0, 5.0, 0.2]])).trajectory["position"][-1, 0, 2]
+            for on in ("false", "true")}
+    assert 0 < high["true"] - high["false"] < 0.01  # at 5 m: under 1 cm
+
+
+def test_gusts_are_seeded_and_have_the_configured_spread(hover_file):
+    from mjdmc.plant.scene import SceneConfig, build_scene
+    from mjdmc.sim.aerodynamics import AeroConfig, Aerodynamics
+
+    scene = build_scene(SceneConfig(starts=((0.0, 0.0, 5.0, 0.0),)))
+    aero = Aerodynamics(scene, AeroConfig(wind=(3.0, 0.0, 0.0), gust=1.0, gust_time=0.02), seed=4)
+    samples = []
+    for _ in range(50_000):
+        aero.before_step()
+        samples.append(scene.model.opt.wind.copy())
+    samples = np.array(samples)  # 100 s: 5000 correlation times
+    assert samples.mean(axis=0) == pytest.approx([3.0, 0.0, 0.0], abs=0.1)  # 5 standard errors
+    assert samples.std(axis=0) == pytest.approx([1.0, 1.0, 1.0], rel=0.05)
+    gust = samples - samples.mean(axis=0)
+    lag = 10  # 10 physics steps of 2 ms: one correlation time
+    correlation = np.mean(gust[lag:] * gust[:-lag], axis=0) / gust.var(axis=0)
+    assert correlation == pytest.approx(np.full(3, np.exp(-1)), abs=0.05)
+    again = Aerodynamics(build_scene(SceneConfig(starts=((0.0, 0.0, 5.0, 0.0),))),
+                         AeroConfig(wind=(3.0, 0.0, 0.0), gust=1.0, gust_time=0.02), seed=4)
+    again.before_step()
+    np.testing.assert_array_equal(again.wind_now, samples[0])
