@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 export MUJOCO_GL ?= disable
 
-.PHONY: demo test test-slow check-wheel reproduce swarm-report bench bench-quick mutate clean
+.PHONY: demo test test-slow check-wheel reproduce swarm-report robustness bench bench-quick mutate clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -25,6 +25,10 @@ reproduce: $(STAMP)
 # the grid of campaigns of tools/swarm_grid.toml; regenerates docs/swarm.md (+ figures); docs/campaigns.md
 swarm-report: $(STAMP)
 	$(BIN)/mjdmc campaign-report tools/swarm_grid.toml --out out/swarm --doc docs/swarm.md
+
+# the robustness study (Case 2 under noise, delay, loss, wind, failed agents); regenerates docs/robustness.md (+ figures)
+robustness: $(STAMP)
+	nice -n 10 $(BIN)/python tools/robustness.py --out out/robustness --doc docs/robustness.md --jobs 2
 
 # the committed speed table: BENCHMARKS.md and BENCHMARKS.json (installs the other QP solvers to compare)
 bench: $(STAMP)
