@@ -50,7 +50,9 @@ in one line (`ConfigError`).  Schema (defaults are Table 6.1's):
 Overrides: `key.path=value` where value is a TOML value (a bare word is a
 string); list items are addressed by 1-based position, as agents are
 numbered: `agents.2.start=[0, 0, 0, 0]`, `avoidance.directions.1=y`,
-`control.move_suppression.z=1.1` (a single lambda becomes a table first).
+`control.move_suppression.z=1.1` (a single lambda becomes a table first);
+an array of tables is a TOML inline array:
+`--set 'faults=[{agent = 1, time = 5.0, kind = "motor_out"}]'`.
 
 Limits (docs/cli.md): `name` is a plain file name (it is the default output
 folder `out/<name>`); `duration` is a whole number of control periods, at

@@ -140,7 +140,16 @@ def test_a_controller_without_messages_cannot_have_a_channel(feedback):
         simulate(silent, controller=hold(feedback, np.array(silent.starts)))
 
 
-def test_keys_reach_the_scenario_and_its_resolved_copy():
+def test_the_environments_refuse_what_they_do_not_fly():
+    from mjdmc.envs import parallel_env
+
+    with pytest.raises(ConfigError, match="sensing: not flown by the environments"):
+        parallel_env(load_scenario(CASE2, ["sensing.position_noise=0.05"]))
+    with pytest.raises(ConfigError, match="physics.wind: not flown by the environments"):
+        parallel_env(load_scenario(CASE2, ["physics.wind=[1.0, 0.0, 0.0]"]))
+
+
+def test_keys_reach_the_scenario():
     s = load_scenario(CASE2, [*NOISE, "sensing.estimator=kalman", "communication.delay=0.1", "communication.loss=0.2",
                               "communication.burst=3", "communication.range=25", "physics.wind=[3.0, 0.0, 0.5]",
                               "physics.gust=1.0", "physics.drag=true", "physics.downwash=true",
@@ -459,3 +468,39 @@ def test_gusts_are_seeded_and_have_the_configured_spread(hover_file):
                          AeroConfig(wind=(3.0, 0.0, 0.0), gust=1.0, gust_time=0.02), seed=4)
     again.before_step()
     np.testing.assert_array_equal(again.wind_now, samples[0])
+
+
+def test_rotor_drag_and_ground_effect_are_the_forces_at_mujocos_rotors():
+    """The written-out wrench against the same models evaluated on MuJoCo's own frames: the rotor sites'
+    world positions, the body's rotation matrix and centre of mass, for a tilted, moving quad off the origin."""
+    from mjdmc.plant.scene import SceneConfig, build_scene
+    from mjdmc.sim.aerodynamics import DRAG_PER_MASS, GROUND_EFFECT_COEFF, AeroConfig, Aerodynamics
+
+    scene = build_scene(SceneConfig(starts=((4.0, -3.0, 0.25, 0.7),)))
+    model, data = scene.model, scene.data
+    adr, dof = scene.qpos_adr[0], scene.qvel_adr[0]
+    quat = np.zeros(4)
+    mujoco.mju_euler2Quat(quat, np.array([0.2, -0.1, 0.7]), "xyz")
+    data.qpos[adr + 3:adr + 7] = quat
+    data.qvel[dof:dof + 3] = [1.5, -0.5, 0.3]
+    data.ctrl[scene.actuator_ids[0]] = [5.0, 6.0, 4.0, 5.5]
+    mujoco.mj_forward(model, data)
+    wind = np.array([3.0, 1.0, 0.0])
+    aero = Aerodynamics(scene, AeroConfig(wind=tuple(wind), drag=True, ground_effect=True), seed=0)
+    aero.before_step()
+    body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "quad_1/body")
+    R, com = data.xmat[body].reshape(3, 3), data.xipos[body]
+    f = data.ctrl[scene.actuator_ids[0]]
+    quad = scene.quad
+    speed = np.sqrt(f / (quad.mass * quad.gravity / 4)).sum() / 4
+    force = -quad.mass * speed * R @ np.diag(DRAG_PER_MASS) @ R.T @ (data.qvel[dof:dof + 3] - wind)
+    torque = np.zeros(3)
+    for k in range(4):
+        site = data.site_xpos[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, f"quad_1/rotor{k + 1}")]
+        height = max(site[2] + quad.rest_height, aero.ground_clip)
+        push = f[k] * GROUND_EFFECT_COEFF * (aero.rotor_radius / (4 * height)) ** 2 * R[:, 2]
+        force += push
+        torque += np.cross(site - com, push)
+    np.testing.assert_allclose(data.xfrc_applied[body, :3], force, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(data.xfrc_applied[body, 3:], torque, rtol=1e-9, atol=1e-12)
+    assert abs(torque[0]) > 1e-3  # tilted near the ground: the lower rotors push harder
