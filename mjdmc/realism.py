@@ -44,6 +44,7 @@ from mjdmc.control.protocol import TeamController
 from mjdmc.errors import ConfigError
 from mjdmc.faults import MESSAGE_FAULTS, fault_times
 from mjdmc.plant.scene import Scene
+from mjdmc.scenario import Scenario
 from mjdmc.sim.aerodynamics import Aerodynamics
 from mjdmc.sim.flying import FlyingDistances, flying_contacts
 from mjdmc.sim.motor_out import MotorOut
@@ -54,7 +55,7 @@ from mjdmc.sim.sensing import StateSensing, make_sensing
 class Realism:
     """The sensing, channel, fault and air pieces of one run (module docstring)."""
 
-    def __init__(self, scenario, scene: Scene, plant: Plant, team: TeamController):
+    def __init__(self, scenario: Scenario, scene: Scene, plant: Plant, team: TeamController):
         n, dt, seed = scene.n_agents, scenario.control.sample_time, scenario.seed
         faults = scenario.faults
         self.faults, self.duration = faults, scenario.duration
@@ -130,7 +131,7 @@ class Realism:
                 "edge_steps_without_message": 0}
 
 
-def configured_keys(scenario) -> list[str]:
+def configured_keys(scenario: Scenario) -> list[str]:
     """The scenario keys of this module that are not at their defaults (e.g. `["sensing", "faults"]`)."""
     keys = []
     if scenario.sensing is not None:
