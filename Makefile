@@ -5,20 +5,30 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 export MUJOCO_GL ?= disable
 
-.PHONY: demo test test-slow check-wheel reproduce bench bench-quick clean
+.PHONY: demo test test-slow check-wheel reproduce swarm-report robustness bench bench-quick mutate clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e '.[test]'
+	$(BIN)/python -m pip install --quiet -e '.[test,envs,video]'
 	touch $(STAMP)
 
+# the video needs EGL (or OSMesa): Debian's libegl1 libegl-mesa0 libgl1-mesa-dri (README, "Video")
 demo: $(STAMP)
-	$(BIN)/mjdmc run scenarios/thesis/case2.toml --out out/case2 --rerun out/case2.rrd --plots
+	tools/ensure_gl.sh
+	$(BIN)/mjdmc run scenarios/thesis/case2.toml --out out/case2 --rerun out/case2.rrd --plots --video out/case2.mp4
 
 # every thesis scenario; regenerates docs/reproduction.md (+ figures, metrics)
 reproduce: $(STAMP)
 	$(BIN)/mjdmc reproduce --out out/reproduction --jobs 2 --doc docs/reproduction.md
+
+# the grid of campaigns of tools/swarm_grid.toml; regenerates docs/swarm.md (+ figures); docs/campaigns.md
+swarm-report: $(STAMP)
+	$(BIN)/mjdmc campaign-report tools/swarm_grid.toml --out out/swarm --doc docs/swarm.md
+
+# the robustness study (Case 2 under noise, delay, loss, wind, failed agents); regenerates docs/robustness.md (+ figures)
+robustness: $(STAMP)
+	nice -n 10 $(BIN)/python tools/robustness.py --out out/robustness --doc docs/robustness.md --jobs 2
 
 # the committed speed table: BENCHMARKS.md and BENCHMARKS.json (installs the other QP solvers to compare)
 bench: $(STAMP)
@@ -29,14 +39,23 @@ bench-quick: $(STAMP)
 	$(BIN)/mjdmc bench --quick
 
 test: $(STAMP)
+	tools/ensure_gl.sh
 	$(BIN)/python -m pytest -q
 
 test-slow: $(STAMP)
 	$(BIN)/python -m pytest -q -m slow
+
+# mutation testing of the core numerical modules ([tool.mutmut] in pyproject.toml), one process at
+# a time and niced; incremental (mutants/ keeps the results: delete it to start over); summary in docs/testing.md
+mutate: $(STAMP)
+	$(BIN)/python -m pip install --quiet -e '.[test,mutate]'
+	nice -n 15 $(BIN)/mutmut run --max-children 1
+	$(BIN)/mutmut export-cicd-stats && cat mutants/mutmut-cicd-stats.json
+	$(BIN)/mutmut results
 
 # a non-editable wheel in a fresh venv flies thesis/case2 from outside the checkout
 check-wheel:
 	PYTHON=$(PYTHON) tools/check_wheel.sh
 
 clean:
-	rm -rf $(VENV) out .pytest_cache
+	rm -rf $(VENV) out .pytest_cache mutants

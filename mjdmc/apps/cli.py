@@ -1,8 +1,9 @@
-"""Command line: `mjdmc run SCENARIO.toml`, `mjdmc reproduce`, `mjdmc bench`, `mjdmc generate`.
+"""Command line: `mjdmc run SCENARIO.toml`, `mjdmc reproduce`, `mjdmc bench`, `mjdmc campaign`, `mjdmc campaign-report`,
+`mjdmc generate`.
 
 Exit codes (docs/cli.md): 0 success, 2 bad input (one line naming the field,
 before any simulation), 1 runtime failure, 130 / 143 interrupted by SIGINT /
-SIGTERM (partial outputs removed).
+SIGTERM (partial outputs removed; a campaign keeps its finished runs).
 """
 
 from __future__ import annotations
@@ -83,6 +84,11 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--connect", metavar="URL",
                      help="stream the run to a running Rerun viewer (e.g. rerun+http://127.0.0.1:9876/proxy)")
     run.add_argument("--plots", action="store_true", help="write the thesis' figure set (PNG) in the output folder")
+    run.add_argument("--video", type=_path, metavar="PATH.mp4",
+                     help="render the run headless into an MP4 video (MuJoCo's renderer on EGL, else OSMesa)")
+    run.add_argument("--video-fps", type=float, metavar="FPS",
+                     help="frames per second of --video (default one per control period: 20 at delta = 0.05 s)")
+    run.add_argument("--video-size", metavar="WxH", help="frame size of --video in pixels (default 640x480)")
     run.add_argument("--quiet", action="store_true", help="no progress bar or summary")
     rep = sub.add_parser("reproduce", help="fly every thesis scenario and write REPORT.md beside the thesis")
     rep.add_argument("--out", type=_path, default=Path("out") / "reproduction", help="output folder")
@@ -108,6 +114,22 @@ def _parser() -> argparse.ArgumentParser:
     bench.add_argument("--json", type=_path, default=Path("out") / "bench.json", help="results file")
     bench.add_argument("--markdown", type=_path, metavar="BENCHMARKS.md",
                        help="write the table between the bench markers of this file")
+    sub.add_parser("list", help="the shipped scenarios, the avoidance rules, controllers and plants one can name")
+    camp = sub.add_parser("campaign", help="fly a scenario once per seed (jittered starts) and write its success rates")
+    camp.add_argument("scenario", type=_path, nargs="?", help="scenario file (TOML) or shipped name, e.g. thesis/case2")
+    _campaign_options(camp)
+    camp.add_argument("--seeds", required=True, metavar="A-B", help="seeds A to B (inclusive), one run each")
+    camp.add_argument("--jitter", type=float, default=0.001, metavar="SIGMA",
+                      help="standard deviation of the seeded x-y start offsets [m] (default 0.001)")
+    camp.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY.PATH=VALUE",
+                      help="override a scenario key (repeatable), as for mjdmc run")
+    camp.add_argument("--sweep", action="append", metavar="KEY=V1,V2,...",
+                      help="fly the campaign for each value of a scenario key (scenario=A,B: for each scenario)")
+    grid = sub.add_parser("campaign-report", help="fly a grid of campaigns (GRID.toml) and write a Markdown report")
+    grid.add_argument("grid", type=_path, metavar="GRID.toml", help="the grid: scenarios x methods x plants x seeds")
+    _campaign_options(grid)
+    grid.add_argument("--seeds", metavar="A-B", help="override the grid's seeds (short checks)")
+    grid.add_argument("--doc", type=_path, metavar="PATH.md", help="also write the report there, figures beside it")
     gen = sub.add_parser("generate", help="write a generated swarm scenario (swaps, random boxes, formation "
                          "changes, an obstacle forest; mjdmc.apps.generate)")
     gen.add_argument("kind", choices=["circle", "sphere", "box", "formation", "forest", "dense"],
@@ -128,6 +150,19 @@ def _parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _campaign_options(parser: argparse.ArgumentParser) -> None:
+    """The options `mjdmc campaign` and `mjdmc campaign-report` share."""
+    parser.add_argument("--out", type=_path, required=True, help="output folder; an existing folder is replaced "
+                        "only if mjdmc wrote it")
+    parser.add_argument("--duration", type=float, help="override the simulated seconds of every run")
+    parser.add_argument("--jobs", type=int, help="runs at once (default: one per core; on a Ray cluster: all)")
+    parser.add_argument("--backend", default="local", metavar="local|ray",
+                        help="local processes (default) or Ray tasks (pip install 'mjdmc[ray]')")
+    parser.add_argument("--ray-address", metavar="ADDR", help="a running Ray cluster (auto, HOST:6379, "
+                        "ray://HOST:10001); default: start a local Ray instance")
+    parser.add_argument("--quiet", action="store_true", help="no progress bar or summary")
+
+
 def main(argv: list[str] | None = None) -> int:
     try:
         args = _parser().parse_args(argv)
@@ -141,6 +176,11 @@ def main(argv: list[str] | None = None) -> int:
             return _reproduce(args)
         if args.command == "bench":
             return _bench(args, argv)
+        if args.command == "list":
+            return _list()
+        if args.command in ("campaign", "campaign-report"):
+            with _stop_on_signals():
+                return _campaign(args, argv)
         if args.command == "generate":
             return _generate(args)
     except ConfigError as err:
@@ -176,10 +216,14 @@ def _run(args) -> int:
     check_output_folder(out, protected=[source])
     if args.rerun is not None:
         check_output_file(args.rerun, ".rrd", "--rerun")
-        check_distinct(out, {"--rerun": args.rerun})
+    video_size = _check_video(args, scenario.control.sample_time)
+    files = {key: path for key, path in (("--rerun", args.rerun), ("--video", args.video)) if path is not None}
+    if files:
+        check_distinct(out, files)
     if args.connect is not None:
         check_connect_url(args.connect)
     staged = []
+    video = None
     try:
         with signals_deferred():  # a stage exists only once it is listed for removal
             folder = StagedFolder(out, protected=[source])
@@ -187,10 +231,18 @@ def _run(args) -> int:
             recording = StagedFile(args.rerun, "--rerun") if args.rerun is not None else None
             if recording is not None:
                 staged.append(recording)
+            video_file = StagedFile(args.video, "--video", suffix=".mp4") if args.video is not None else None
+            if video_file is not None:
+                staged.append(video_file)
         observers = []
         if recording is not None or args.spawn or args.connect is not None:
             observers.append(RerunObserver(RerunTarget(path=recording.tmp if recording else None, spawn=args.spawn,
                                                        connect=args.connect)))
+        if video_file is not None:
+            from mjdmc.apps.video import VideoObserver
+
+            video = VideoObserver(video_file.tmp, video_size, args.video_fps)
+            observers.append(video)
         steps = round(scenario.duration / scenario.control.sample_time)
         from tqdm import tqdm
 
@@ -203,6 +255,8 @@ def _run(args) -> int:
                     stage.commit()
     except BaseException:
         with signals_deferred():
+            if video is not None:
+                video.discard()
             for stage in staged:
                 stage.discard()
         raise
@@ -210,8 +264,45 @@ def _run(args) -> int:
         print(summary_table(result.metrics))
         print(f"wrote {out}/metrics.json, {out}/timeseries.npz, {out}/scenario.json"
               + (", figures *.png" if args.plots else "")
+              + (f", {args.video}" if args.video else "")
               + (f" and {args.rerun} (open with: {_rerun_viewer()} {args.rerun})" if args.rerun else ""))
     return 0
+
+
+def _list() -> int:
+    """`mjdmc list`: what a scenario can name."""
+    from mjdmc.control.avoidance import avoidance_rule_names
+    from mjdmc.control.protocol import controller_names
+    from mjdmc.resources import scenarios_dir
+    from mjdmc.scenario import load_scenario  # noqa: F401  (registers the built-in controller)
+    from mjdmc.sim.plant import PLANTS
+
+    root = scenarios_dir()
+    names = sorted(str(p.relative_to(root).with_suffix("")) for p in root.rglob("*.toml"))
+    print("scenarios (mjdmc run NAME):  " + "  ".join(names))
+    print("avoidance.method:  none  " + "  ".join(avoidance_rule_names()))
+    print("controller:  " + "  ".join(controller_names()))
+    print("plant:  " + "  ".join(PLANTS))
+    return 0
+
+
+def _check_video(args, control_period: float) -> tuple[int, int] | None:
+    """The --video options checked before anything is created (size, fps, file, encoder, GL backend):
+    the frame size, or None without --video."""
+    if args.video is None:
+        for option, value in (("--video-size", args.video_size), ("--video-fps", args.video_fps)):
+            if value is not None:
+                raise ConfigError(f"{option}: needs --video PATH.mp4")
+        return None
+    from mjdmc.apps.output import check_output_file
+    from mjdmc.apps.video import DEFAULT_SIZE, check_encoder, check_fps, gl_backend, parse_size
+
+    check_output_file(args.video, ".mp4", "--video")
+    size = parse_size(args.video_size) if args.video_size is not None else DEFAULT_SIZE
+    check_fps(args.video_fps, control_period)
+    check_encoder()
+    gl_backend()
+    return size
 
 
 def _rerun_viewer() -> str:
@@ -253,6 +344,48 @@ def _bench(args, argv) -> int:
     if args.markdown is not None:
         update_markdown(args.markdown, section)
     print(section)
+    return 0
+
+
+def _campaign(args, argv) -> int:
+    """`mjdmc campaign` and `mjdmc campaign-report`: 0 when every run was flown (failed runs are results), else
+    the finished runs are kept and the exit is 130 / 143 (a signal) or 1 (a worker died)."""
+    import shlex
+
+    from mjdmc.apps.campaign_backends import Backend
+
+    backend = Backend(args.backend, args.jobs, args.ray_address)
+    command = shlex.join(["mjdmc", *(argv if argv is not None else sys.argv[1:])])
+    stops = (_Signalled, KeyboardInterrupt)
+    if args.command == "campaign":
+        from mjdmc.apps.campaign import one_line_summary, run_campaign
+
+        if args.sweep is not None and len(args.sweep) > 1:
+            raise ConfigError("--sweep: expected one KEY=V1,V2,... (a grid of several keys: mjdmc campaign-report)")
+        outcome = run_campaign(args.scenario, args.seeds, args.out, args.jitter, args.duration, args.overrides,
+                               args.sweep[0] if args.sweep else None, backend, command, args.quiet, stops)
+        wrote = "runs.csv, runs.jsonl, summary.json, closest_approach.png" + (", safe_rate.png" if args.sweep else "")
+    else:
+        from mjdmc.apps.campaign_report import run_report
+
+        outcome = run_report(args.grid, args.out, args.doc, args.seeds, args.duration, backend, command, args.quiet,
+                             stops)
+        wrote = "REPORT.md, runs.csv, runs.jsonl, summary.json, figures" + \
+            (f" and {args.doc}" if args.doc and outcome.stopped is None else "")
+    done = len(outcome.records)
+    kept = f"kept {done} finished run{'' if done == 1 else 's'} of {outcome.planned} in {args.out}"
+    if outcome.stop_signal is not None:
+        print(f"mjdmc: interrupted by {signal.Signals(outcome.stop_signal).name}; {kept} (summary.json: "
+              f'"interrupted": true)', file=sys.stderr)
+        return 128 + outcome.stop_signal
+    if outcome.stopped is not None:
+        print(f"mjdmc: failed: {_one_line(outcome.stopped)}; {kept} (summary.json: \"interrupted\": true)",
+              file=sys.stderr)
+        return 1
+    if not args.quiet:
+        print(f"wrote {args.out}: {wrote}")
+        if args.command == "campaign":
+            print(one_line_summary(outcome.summary))
     return 0
 
 

@@ -18,7 +18,7 @@ metrics beside it (`docs/reproduction.json`).
 Results are `{name: {plant: metrics}}`; MuJoCo's metrics also hold the runs
 with jittered starts (`perturbed`, MuJoCo only).
 
-Thesis values (`THESIS`): Table 6.2 (consensus time, per-axis computation
+Thesis values (`THESIS`, `mjdmc.apps.thesis_reference`): Table 6.2 (consensus time, per-axis computation
 time) and the values quoted in the text of Chapter 6; `None` where the
 thesis gives none.  Our consensus time is defined in `mjdmc.sim.metrics`.
 """
@@ -29,11 +29,13 @@ import json
 import shutil
 import time
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import dataclass
 from pathlib import Path
 
-from mjdmc.errors import ConfigError, MjdmcError
+from mjdmc.apps.campaign import START_JITTER, is_safe, max_tilt
 from mjdmc.apps.output import atomic_output_dir
+from mjdmc.apps.thesis_items import quantities, score
+from mjdmc.apps.thesis_reference import REFERENCE, THESIS, ThesisValues
+from mjdmc.errors import ConfigError, MjdmcError
 from mjdmc.resources import scenarios_dir
 from mjdmc.sim.plant import PLANTS
 
@@ -42,55 +44,12 @@ CONSENSUS_MATCH = 0.10  # relative difference [-] within which a consensus time 
 DOC_FIGURES = ("trajectories_2d", "distances")
 PERTURBED_RUNS = 2  # runs per scenario with jittered starts (seeds 1, 2, ...)
 GRAPH_STUDIES = {"case2_spanning_tree", "case2_strongly_connected", "case2_5agents_a", "case2_5agents_b"}
-START_JITTER = 0.001  # [m] standard deviation of their x-y start offsets
 MODELS = tuple(p for p in PLANTS if p != "mujoco")  # the thesis' own models
 PLANT_LABELS = {"mujoco": "MuJoCo", "linear": "linear", "nonlinear": "nonlinear"}
 TILT_FACTOR = 2.0  # a largest angle counts as the thesis' when within this factor of its quoted one
 
 
-@dataclass(frozen=True)
-class ThesisValues:
-    """What the thesis reports for one study (None: not reported).
 
-    consensus_s: Table 6.2 [s]; solve_ms: Table 6.2 per axis x, y, z, psi [ms];
-    min_pair_m / min_obstacle_m: closest distance quoted in the text [m];
-    max_roll / max_pitch: largest angles quoted [rad]; safe: whether the
-    thesis reports the study free of safety violations; note: its words."""
-
-    consensus_s: float | None = None
-    solve_ms: tuple[float, float, float, float] | None = None
-    min_pair_m: float | None = None
-    min_obstacle_m: float | None = None
-    max_roll: float | None = None
-    max_pitch: float | None = None
-    safe: bool | None = None
-    note: str = ""
-
-
-THESIS = {
-    "baseline": ThesisValues(min_pair_m=0.0573, safe=False,
-                             note="no avoidance: Q23 0.0573 m and Q14 0.6462 m between 3 and 6 s"),
-    "case1": ThesisValues(110.95, (22.4, 22.9, 12.0, 15.1), max_roll=0.1806, max_pitch=0.1401, safe=True,
-                          note="no violation"),
-    "case2": ThesisValues(107.95, (22.2, 23.2, 12.9, 15.2), 1.6, max_roll=0.1794, max_pitch=0.1806, safe=True,
-                          note="closest Q13 1.6 m (1.769 m in §6.2.1)"),
-    "case2_lambda_z_1.1": ThesisValues(109.90, (23.0, 23.1, 16.6, 15.5), 1.873, safe=True, note="closest 1.873 m"),
-    "case2_alpha_0": ThesisValues(107.55, (22.8, 23.2, 13.4, 15.6)),
-    "case2_alpha_0.9": ThesisValues(119.85, (23.0, 23.5, 13.3, 15.5)),
-    "case2_5agents_a": ThesisValues(161.50, (21.1, 20.9, 12.8, 16.3), safe=True, note="successful (graph ours)"),
-    "case2_5agents_b": ThesisValues(182.20, (23.4, 21.9, 12.2, 16.3), safe=False,
-                                    note="unsuccessful: collisions (graph ours)"),
-    "case2_far": ThesisValues(124.15, (22.0, 22.6, 13.4, 15.2), note="starts ours"),
-    "case2_close": ThesisValues(109.45, (22.5, 23.2, 12.9, 15.2), note="starts ours"),
-    "case2_strongly_connected": ThesisValues(87.00, (21.7, 22.2, 13.4, 15.9)),
-    "case2_spanning_tree": ThesisValues(173.15, (20.9, 21.3, 11.8, 13.5)),
-    "case2_3d_formation": ThesisValues(110.95, (22.2, 21.3, 12.9, 15.2), safe=True, note="no collision"),
-    "case3": ThesisValues(103.25, (108.4, 107.8, 183.5, 102.0), max_roll=0.1755, max_pitch=0.1309, safe=True,
-                          note="no violation"),
-    "case4_baseline": ThesisValues(safe=False, note="no avoidance: agents enter the obstacles between 1 and 13 s"),
-    "case4": ThesisValues(min_obstacle_m=1.605, max_roll=0.1870, max_pitch=0.1353, safe=True,
-                          note="closest 1.605 m to an obstacle at 3.7 s"),
-}
 
 def scenario_files(only: list[str] | None = None) -> list[Path]:
     """The thesis scenario files (all, or those named in `only`)."""
@@ -232,7 +191,7 @@ def _robustness(m: dict) -> str:
     failed = len(m.get("perturbed", [])) - len(runs)
     if not m.get("perturbed"):
         return "—"
-    return f"{sum(_safe(r) for r in runs)} / {len(runs)}" + (f" ({failed} failed)" if failed else "")
+    return f"{sum(is_safe(r) for r in runs)} / {len(runs)}" + (f" ({failed} failed)" if failed else "")
 
 
 def _perturbed_pairs(m: dict) -> str:
@@ -252,23 +211,12 @@ def _verdict_consensus(ours: float | None, theirs: float | None) -> str:
     return "reproduced" if abs(ours - theirs) <= CONSENSUS_MATCH * theirs else "differs"
 
 
-def _safe(m: dict) -> bool:
-    """No pair closer than 2 r_s, no agent closer than r_s to an obstacle's surface, no contact (every plant)."""
-    return (m["safety_violation_s"] == 0 and m.get("obstacle_violation_s", 0) == 0 and m["quad_contacts"] == 0
-            and m["obstacle_contacts"] == 0)
-
-
 def _verdict_safety(m: dict, theirs: bool | None) -> str:
-    ours = _safe(m)
+    ours = is_safe(m)
     label = "safe" if ours else "violated"
     if theirs is None:
         return label
     return f"{label} ({'as' if ours == theirs else 'unlike'} the thesis)"
-
-
-def _tilt(m: dict) -> float:
-    """Largest |roll| or |pitch| of a run [rad]."""
-    return max(m["max_abs_roll_rad"], m["max_abs_pitch_rad"])
 
 
 def _thesis_tilt(ref: ThesisValues) -> float | None:
@@ -305,6 +253,7 @@ def report(results: dict[str, dict[str, dict]], header: str, figure_dir: str,
     if ok:
         lines += _mujoco_tables(ok)
     lines += _three_plants_table(results, plants)
+    lines += _items_table(results, plants)
     lines += ["", "## Why results differ", "",
               "A difference is put down to physics only where the thesis' own models reproduce the thesis and "
               "MuJoCo does not; where they show the same failure, the cause is the controller as we read it. "
@@ -320,6 +269,25 @@ def report(results: dict[str, dict[str, dict]], header: str, figure_dir: str,
     for name in ok:
         lines += [f"### {name}", ""] + [f"![{name} {fig}]({figure_dir}/{name}/{fig}.png)" for fig in figures] + [""]
     return "\n".join(lines) + "\n"
+
+
+def _items_table(results: dict[str, dict[str, dict]], plants: list[str]) -> list[str]:
+    """What the thesis reports, item by item, reproduced or not on each plant (`mjdmc.apps.thesis_items`)."""
+    scored = {p: score({n: quantities(r[p]) if "error" not in r[p] else r[p] for n, r in results.items() if p in r})
+              for p in plants}
+    names = list(next(iter(scored.values()))) if scored else []
+    lines = ["", "## What the thesis reports, item by item", "",
+             "The items of `mjdmc/apps/thesis_items.py` (docs/readings.md scores every reading of the thesis' "
+             "open passages by the same items): yes = reproduced, no = not, — = not flown or failed.", "",
+             "| item | " + " | ".join(PLANT_LABELS[p] for p in plants) + " |", "|---|" + "---|" * len(plants)]
+    for name in names:
+        cells = ["—" if scored[p][name][1] is None else ("yes" if scored[p][name][1] else "no") for p in plants]
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    totals = []
+    for p in plants:
+        known = [ok for _, ok in scored[p].values() if ok is not None]
+        totals.append(f"**{sum(known)} / {len(known)}**")
+    return lines + ["| **reproduced** | " + " | ".join(totals) + " |"]
 
 
 def _mujoco_tables(ok: dict[str, dict]) -> list[str]:
@@ -379,25 +347,14 @@ def _three_plants_table(results: dict[str, dict[str, dict]], plants: list[str]) 
             f"| {name} | {_f(r.consensus_s)} | {_cells(by_plant, plants, lambda m: _f(m['consensus_time_s'], 1))} | "
             f"{_f(r.min_pair_m, 3)} | {_cells(by_plant, plants, lambda m: _f(m['min_pair_distance_m']))} | "
             f"{_f(r.min_obstacle_m, 3)} | {_cells(by_plant, plants, lambda m: _f(m['min_obstacle_clearance_m']))} | "
-            f"{_f(_thesis_tilt(r))} | {_cells(by_plant, plants, lambda m: f'{_tilt(m):.2f}')} | "
+            f"{_f(_thesis_tilt(r))} | {_cells(by_plant, plants, lambda m: f'{max_tilt(m):.2f}')} | "
             f"{_cells(by_plant, plants, lambda m: _f(m.get('min_altitude_m')))} | {thesis_outcome} | "
-            f"{_cells(by_plant, plants, lambda m: 'safe' if _safe(m) else 'violated')} |")
+            f"{_cells(by_plant, plants, lambda m: 'safe' if is_safe(m) else 'violated')} |")
     return lines
 
 
 #: what a difference between MuJoCo and the thesis rests on, by what the thesis' models do (`attribution`)
-CAUSES = {
-    "physics": "physics (the thesis' own models reproduce the thesis, MuJoCo does not)",
-    "controller": "the controller as we read it, not the physics (the thesis' own models, linear and "
-                  "nonlinear, show the same)",
-    "nonlinearity": "the large-angle terms of (3.26), which the rigid body shares (the linear model reproduces "
-                    "the thesis, the nonlinear one does not): the controller takes the model out of the "
-                    "small-angle range where (3.27)–(3.30) hold",
-    "unclear": "not isolated (the nonlinear model reproduces the thesis, the linear one does not)",
-    "sensitive": "no robust difference (a MuJoCo run with jittered starts reproduces the thesis: the outcome is "
-                 "sensitive)",
-    "untested": "not isolated (the thesis' models were not flown: `--plants`)",
-}
+CAUSES = dict(REFERENCE["causes"])
 
 
 def _models(by_plant: dict[str, dict]) -> list[dict]:
@@ -440,7 +397,7 @@ def _consensus_ok(name: str, m: dict) -> bool:
 
 def _safety_ok(name: str, m: dict) -> bool:
     """The safety outcome the thesis reports (safe where it reports none)."""
-    return _safe(m) == (ref(name).safe is not False)
+    return is_safe(m) == (ref(name).safe is not False)
 
 
 def causes(results: dict[str, dict[str, dict]]) -> list[str]:
@@ -465,11 +422,11 @@ def causes(results: dict[str, dict[str, dict]]) -> list[str]:
                    "bounds; BENCHMARKS.md has single-core numbers.")
 
     def tilt_ok(name: str, m: dict) -> bool:
-        return _tilt(m) <= TILT_FACTOR * _thesis_tilt(ref(name))
+        return max_tilt(m) <= TILT_FACTOR * _thesis_tilt(ref(name))
 
     tilted = [n for n, m in mj.items() if _thesis_tilt(ref(n)) and not tilt_ok(n, m)]
     if tilted:
-        values = "; ".join(f"{n} {per_plant(n, lambda m: f'{_tilt(m):.2f}')} (thesis {_thesis_tilt(ref(n)):.2f})"
+        values = "; ".join(f"{n} {per_plant(n, lambda m: f'{max_tilt(m):.2f}')} (thesis {_thesis_tilt(ref(n)):.2f})"
                            for n in tilted)
         out.append(f"Angles: the largest |roll| or |pitch| [rad], {labels}, is more than {TILT_FACTOR:g}× the "
                    f"thesis' quoted value in {values}. Cause — {_attributed(_grouped(results, tilted, tilt_ok))}.")
@@ -499,7 +456,7 @@ def causes(results: dict[str, dict[str, dict]]) -> list[str]:
                            or ref(name).consensus_s is not None and not _consensus_ok(name, mj[name])):
             out.append(_case_cause(results, name, reading, plants, labels))
 
-    unsafe = [n for n, m in mj.items() if n.startswith("case2") and not _safe(m) and ref(n).safe is not False]
+    unsafe = [n for n, m in mj.items() if n.startswith("case2") and not is_safe(m) and ref(n).safe is not False]
     if unsafe:
         out.append(f"Case 2 family: {', '.join(unsafe)} violated the safety distance in MuJoCo (closest pair "
                    f"{labels}: " + "; ".join(f"{n} {per_plant(n, lambda m: _f(m['min_pair_distance_m']))} m"
@@ -508,8 +465,8 @@ def causes(results: dict[str, dict[str, dict]]) -> list[str]:
                    "predetermined direction per agent is often infeasible together with the input limits (counted "
                    "as QP failures and softened by the least uniform relaxation), and the outcome is sensitive to "
                    "small changes of starts, alpha and lambda (docs/avoidance.md).")
-    only_models = [n for n, m in mj.items() if _safe(m) and ref(n).safe is not False
-                   and any(not _safe(x) for x in _models(results[n]))]
+    only_models = [n for n, m in mj.items() if is_safe(m) and ref(n).safe is not False
+                   and any(not is_safe(x) for x in _models(results[n]))]
     if only_models:
         out.append("Violated on a thesis model but safe in MuJoCo: " + "; ".join(
             f"{n} (closest pair {labels} {per_plant(n, lambda m: _f(m['min_pair_distance_m']))} m)"
@@ -520,7 +477,7 @@ def causes(results: dict[str, dict[str, dict]]) -> list[str]:
         out.append("Consensus time reproduced in MuJoCo but not on a thesis model: " + "; ".join(
             f"{n} {per_plant(n, lambda m: _f(m['consensus_time_s'], 1))} s (thesis {ref(n).consensus_s:.2f} s)"
             for n in timely) + ".")
-    flips = [n for n, m in mj.items() if any(_safe(r) != _safe(m) for r in m.get("perturbed", []) if "error" not in r)]
+    flips = [n for n, m in mj.items() if any(is_safe(r) != is_safe(m) for r in m.get("perturbed", []) if "error" not in r)]
     if flips:
         out.append(f"Sensitivity ({', '.join(flips)}): the outcome (safe or not) changes when every start moves by "
                    f"about {_jitter(mj) * 1e3:g} mm. The avoidance constraints switch on and off every few "
@@ -571,7 +528,7 @@ def _case_cause(results: dict[str, dict[str, dict]], name: str, reading: str, pl
     clearance = (f", obstacle clearance {_cells(by_plant, plants, lambda m: _f(m['min_obstacle_clearance_m']))} m"
                  if mj["min_obstacle_clearance_m"] is not None else "")
     text = (f"Case {name[len('case'):]}, {labels}: "
-            f"{_cells(by_plant, plants, lambda m: 'safe' if _safe(m) else 'violated')}, consensus "
+            f"{_cells(by_plant, plants, lambda m: 'safe' if is_safe(m) else 'violated')}, consensus "
             f"{_cells(by_plant, plants, lambda m: _f(m['consensus_time_s'], 1))} s, closest pair "
             f"{_cells(by_plant, plants, lambda m: _f(m['min_pair_distance_m']))} m{clearance}, lowest z "
             f"{_cells(by_plant, plants, lambda m: _f(m.get('min_altitude_m')))} m, flipped "

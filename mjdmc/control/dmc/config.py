@@ -14,6 +14,28 @@ from mjdmc.errors import ConfigError
 
 
 ENGINES = ("batched", "per_agent")
+#: readings of passages the thesis leaves open (docs/readings.md measures every combination)
+READINGS = {
+    # R of (4.6)/(4.9): "diagonal": the diagonal of G'G multiplied by lambda (the text after (4.9)),
+    # R = (lambda - 1) diag(G'G); "identity": R = lambda I ((4.6), R = diag(lambda, ...));
+    # "diagonal_added": R = lambda diag(G'G)
+    "move_suppression_form": ("diagonal", "identity", "diagonal_added"),
+    # the DMC's step response and decision variable: "input": G from the reference input v, moves in
+    # the input's unit; "normalised": Fig. 6.1's normalised step response (steady-state gain 1), moves
+    # of a position reference r in the output's unit, applied as v = K[0] r
+    "step_response": ("input", "normalised"),
+    # (5.7)-(5.8): "command": u_f + u^- + du within the limits (the sent command); "mpc": u^- + du
+    # within the limits (u_f left out); "mixed_units": the "command" bounds, in the input's unit,
+    # applied to the moves as they are (with "normalised": moves in metres bounded by N m)
+    "rate_bounds": ("command", "mpc", "mixed_units"),
+    # where the setpoint trajectory (4.4) starts: "previous" (the default since docs/readings.md): where the
+    # previous step's trajectory had it for this instant, a first-order filter of the desired position over
+    # time; "measured": at the measured output
+    "setpoint_start": ("previous", "measured"),
+    # (4.14): "current": Phi = y_m(t) - y_hat(t), the prediction made for this instant; "printed":
+    # Phi = y_m(t) - y_hat(t + 1), as (4.14) prints it
+    "correction": ("current", "printed"),
+}
 
 
 @dataclass(frozen=True)
@@ -39,6 +61,10 @@ class DmcConfig:
             world-aligned tilt: rows |theta_hat(k)|, |phi_hat(k)| <= tilt_limit over the horizon in
             every agent's x and y problems, predicted by the DMC's own closed-loop model
             (`mjdmc.control.dmc.design.TiltModel`), so that the linear model stays valid in flight.
+        move_suppression_form, step_response, rate_bounds, setpoint_start,
+            correction: readings of the thesis' open passages (`READINGS`,
+            docs/readings.md); the defaults are the combination that reproduces
+            the most of what the thesis reports on its own models.
     """
 
     sample_time: float = 0.05
@@ -53,6 +79,11 @@ class DmcConfig:
     consensus: str = "euler_step"
     engine: str = "batched"
     tilt_limit: float | None = None
+    move_suppression_form: str = "diagonal"
+    step_response: str = "input"
+    rate_bounds: str = "command"
+    setpoint_start: str = "previous"
+    correction: str = "current"
 
     def __post_init__(self) -> None:
         lam = self.move_suppression
@@ -82,6 +113,9 @@ class DmcConfig:
             raise ConfigError(f"control.tilt_limit: expected a number of radians in (0, pi/2), got {self.tilt_limit}")
         if self.consensus not in CONSENSUS_READINGS:
             raise ConfigError(f"control.consensus: expected one of {CONSENSUS_READINGS}, got {self.consensus!r}")
+        for key, allowed in READINGS.items():
+            if getattr(self, key) not in allowed:
+                raise ConfigError(f"control.{key}: expected one of {allowed}, got {getattr(self, key)!r}")
 
     @property
     def kernel(self) -> KernelSettings:

@@ -109,6 +109,8 @@ class DmcTeam:
         self.sensing_range = sensing_range
         self.goals = None if goals is None else np.asarray(goals, dtype=float)
         self.lead = lead
+        #: each agent's setpoint (4.4) for the current instant (the reading setpoint_start = "previous")
+        self._setpoint_now = self.start.copy()
         self._sends_prediction = rule is not None and rule.wants_predictions
         #: the later moves du_2 .. du_nu of each agent's and axis' last solution (N, 4, n_u - 1)
         self._planned = np.zeros((n, 4, design.n_u - 1))
@@ -117,6 +119,9 @@ class DmcTeam:
         self._around_plan = config.tilt_limit is not None or self._sends_prediction
         self._slots: dict[tuple[int, int], ProblemSlot] = {}
         self.problem_hook: ProblemHook | None = None
+        #: what carries the messages from `broadcasts` to the inboxes: None, the network delivers every
+        #: message at once; a `mjdmc.control.multiagent.channel.Channel` delays, loses and drops them
+        self.channel = None
         self._solve_time = np.zeros((n, 4))
         self._active = np.zeros((n, 3), dtype=bool)
         # "deadlocks" only once the rule reports some (None in the metrics for rules that detect none)
@@ -126,6 +131,8 @@ class DmcTeam:
     def compute(self, time_now: float, states: AgentStates) -> np.ndarray:
         """(N, 4) axis inputs u = u_f + u_mpc; every agent from its own state and inbox."""
         sent = self.broadcasts(time_now, states)
+        if self.channel is not None:
+            self.channel.transmit(sent)
         for counter in self._counters.values():
             counter[:] = 0
         command = np.empty((self.n, 4))
@@ -135,6 +142,28 @@ class DmcTeam:
         else:
             for i in range(self.n):
                 command[i] = self._step(np.array([i]), time_now, states.take(slice(i, i + 1)), sent)[0]
+        return command
+
+    def step_agents(self, time_now: float, states: AgentStates, agents, sent: Broadcasts | None = None) -> np.ndarray:
+        """(A, 4) axis inputs of the agents `agents` only (team indices, increasing), each from its
+        own state and inbox, as `compute` computes them for the whole team.
+
+        `states` holds every agent's state (N rows); `sent` what every agent sends this step
+        (default `broadcasts(time_now, states)`: a caller that flies some agents by other means
+        puts their messages in it).  The other agents' DMC state does not advance, and their
+        rows of `telemetry()` keep their last values."""
+        agents = np.asarray(agents, dtype=int).reshape(-1)
+        if sent is None:
+            sent = self.broadcasts(time_now, states)
+        if self.channel is not None:
+            self.channel.transmit(sent)
+        for counter in self._counters.values():
+            counter[:] = 0
+        if self.config.engine == "batched":
+            return self._step(agents, time_now, states.take(agents), sent)
+        command = np.empty((len(agents), 4))
+        for k, i in enumerate(agents):
+            command[k] = self._step(agents[k:k + 1], time_now, states.take(slice(i, i + 1)), sent)[0]
         return command
 
     def telemetry(self) -> StepTelemetry:
@@ -156,7 +185,7 @@ class DmcTeam:
         moves (elementwise, so an agent's plan is the same computed alone or with the team)."""
         values = self.predictions.values
         plan = values[:, :3, 1:] + (position - values[:, :3, 0])[:, :, None]
-        G = self.design.G
+        G = self.design.G_decision  # the planned moves are in the decision variable's unit
         for q in range(self._planned.shape[2]):
             plan = plan + G[None, :3, :, q] * self._planned[:, :3, q, None]
         return plan
@@ -164,15 +193,17 @@ class DmcTeam:
     def _step(self, agents: np.ndarray, time_now: float, own: AgentStates, sent: Broadcasts) -> np.ndarray:
         tic = time.perf_counter()
         design = self.design
-        inbox = self.network.deliver(agents, sent)
+        inbox = self.network.deliver(agents, sent) if self.channel is None else self.channel.deliver(agents)
         desired = self._desired_positions(agents, own, inbox)
+        cfg = self.config
         outputs = np.column_stack([own.position, own.euler[:, 2]])  # y per axis (A, 4)
-        self.predictions.correct(agents, outputs)  # (4.14)
+        self.predictions.correct(agents, outputs, ahead=int(cfg.correction == "printed"))  # (4.14)
         free = self.predictions.free(agents)
         u_f = design.feedback.feedback(own)
-        error = outputs[:, :, None] + (desired - outputs)[:, :, None] * design.approach - free  # (4.4)-(4.5)
-        lower = -design.limits - self.u_mpc[agents] - u_f  # (5.7)-(5.8)
-        upper = design.limits - self.u_mpc[agents] - u_f
+        start = outputs if cfg.setpoint_start == "measured" else self._setpoint_now[agents]
+        error = start[:, :, None] + (desired - start)[:, :, None] * design.approach - free  # (4.4)-(4.5)
+        self._setpoint_now[agents] = start + (desired - start) * design.approach[0]  # (4.4) at k = 1
+        lower, upper = self.rate_bounds(agents, u_f)  # (5.7)-(5.8), in the decision variable's unit
         rows = None
         if self.rule is not None:
             sensed = inbox if self.sensing_range is None else self.network.deliver_within(agents, sent,
@@ -191,7 +222,7 @@ class DmcTeam:
         planned = None
         if self._around_plan:
             planned = np.concatenate([self._planned[agents], np.zeros((len(agents), 4, 1))], axis=2)
-        groups = move_problems(design.G, design.hessian, error, free, lower, upper, rows, tilt, planned)
+        groups = move_problems(design.G_decision, design.hessian, error, free, lower, upper, rows, tilt, planned)
         A = len(agents)
         moves = np.zeros((A, 4))
         own_time = np.zeros((A, 4))
@@ -216,6 +247,7 @@ class DmcTeam:
             else:
                 own_time[group.agent, group.slot] += spent / group.batch.size
         t0 = time.perf_counter()
+        moves *= design.scale  # the input moves du = scale w
         self.u_mpc[agents] += moves  # (4.10)
         self.predictions.apply(agents, moves)  # (4.13)
         self.predictions.shift(agents)
@@ -229,6 +261,17 @@ class DmcTeam:
         shared += time.perf_counter() - t0
         self._solve_time[agents] = shared / (A * 4) + own_time
         return command
+
+    def rate_bounds(self, agents: np.ndarray, u_f: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(5.7)-(5.8) per agent and axis (A, 4), in the unit of the decision variable w (du = scale w)."""
+        limits, mode, scale = self.design.limits, self.config.rate_bounds, self.design.scale
+        feedback = 0.0 if mode == "mpc" else u_f
+        lower = -limits - self.u_mpc[agents] - feedback
+        upper = limits - self.u_mpc[agents] - feedback
+        if mode == "mixed_units" or np.all(scale == 1.0):
+            return lower, upper
+        lower, upper = lower / scale, upper / scale
+        return np.minimum(lower, upper), np.maximum(lower, upper)
 
     def _desired_positions(self, agents: np.ndarray, own: AgentStates, inbox: Inbox) -> np.ndarray:
         """(A, 4) desired (x, y, z, psi) by consensus (4.3); roots hold their start."""
@@ -244,7 +287,7 @@ class DmcTeam:
         receiver = inbox.receiver
         relative = np.zeros((len(receiver), 3))
         relative[:, :2] = self.offsets[inbox.sender] - self.offsets[agents[receiver]]  # x_r,ij = o_j - o_i (2.12)
-        degree = self.network.degree[agents]
+        degree = np.bincount(receiver, minlength=len(agents))  # d_i: the messages i holds (its in-degree)
         if cfg.consensus == "information_state":
             xi = consensus_update(cfg.consensus, self.information[agents], inbox.information, receiver, relative,
                                   degree, cfg.sample_time)
