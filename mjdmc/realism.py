@@ -21,8 +21,9 @@ flies exactly as before (`tests/test_fast_path.py`).  `metrics()` adds to every 
   Euler angle errors); 0 when the controller reads the exact state;
 - `messages` (DMC team; None for another controller): edge messages sent, delivered, lost, out
   of range, silenced, the age of the messages in use (mean, max) [s] and the edge-steps
-  without a message (`mjdmc.control.multiagent.channel.ChannelStats`); without a channel every
-  message is delivered at once (age 0);
+  without a message (`mjdmc.control.multiagent.channel.ChannelStats`), with range sensing
+  (`avoidance.neighbours = "range"`) the same counts of its own channel over every pair under
+  `range_sensed`; without a channel every message is delivered at once (age 0);
 - `faults`: each fault (agent, time_s, kind) and whether the run reached its time (`applied`);
 - `ground_contacts` (physics steps in which an agent that had flown touched the ground) and
   `fallen_agents` (those agents, 1-based): counted, never part of the safety verdict;
@@ -39,7 +40,8 @@ import numpy as np
 from mjdmc.control.estimation import wrap_angle
 from mjdmc.control.fallback import HoverFallback
 from mjdmc.control.feedback.state_feedback import StateFeedback, design_feedback
-from mjdmc.control.multiagent.channel import Channel
+from mjdmc.control.multiagent.channel import SENSING_STREAM, Channel
+from mjdmc.control.multiagent.network import Network
 from mjdmc.control.protocol import TeamController
 from mjdmc.errors import ConfigError
 from mjdmc.faults import MESSAGE_FAULTS, fault_times
@@ -72,6 +74,7 @@ class Realism:
             self.flying = FlyingDistances(scene, 2 * scenario.avoidance.safety_radius, self.stopped)
             plant.monitors.append(self.flying)
         self.channel: Channel | None = None
+        self.range_channel: Channel | None = None
         message_faults = [f for f in faults if f.kind in MESSAGE_FAULTS]
         if not scenario.communication.ideal or message_faults:
             if not (hasattr(team, "channel") and hasattr(team, "network")):
@@ -82,6 +85,11 @@ class Realism:
             self.channel = Channel(team.network, scenario.communication, dt, seed, faults,
                                    true_positions=lambda: plant.observe().position)
             team.channel = self.channel
+            if getattr(team, "sensing_range", None) is not None:  # range sensing: every pair, its own losses
+                everyone = np.ones((n, n)) - np.eye(n)
+                self.range_channel = Channel(Network(everyone), scenario.communication, dt, seed, faults,
+                                             true_positions=lambda: plant.observe().position, stream=SENSING_STREAM)
+                team.range_channel = self.range_channel
         self.controller: TeamController = team
         if any(f.kind == "hover" for f in faults):
             quad = scene.quad
@@ -121,7 +129,10 @@ class Realism:
 
     def _messages(self, steps: int) -> dict | None:
         if self.channel is not None:
-            return self.channel.stats.summary()
+            summary = self.channel.stats.summary()
+            if self.range_channel is not None:
+                summary["range_sensed"] = self.range_channel.stats.summary()
+            return summary
         network = getattr(self.team, "network", None)
         if network is None:
             return None

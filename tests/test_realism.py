@@ -296,6 +296,45 @@ def test_the_team_uses_the_delayed_messages():
             assert np.allclose(stamps, time - 0.1)
 
 
+def test_range_sensed_messages_go_through_a_channel_of_their_own():
+    """avoidance.neighbours = "range" with a channel: every other agent's message, delayed like the graph's."""
+    seen = []
+
+    class Spy:
+        wants_predictions = False
+
+        def __init__(self, config, context):
+            pass
+
+        def rows(self, knowledge):
+            seen.append((knowledge.time, knowledge.agents.tolist(), knowledge.inbox.sender.copy(),
+                         knowledge.inbox.stamp.copy()))
+            return OutputRows.none()
+
+    register_avoidance_rule("sender_spy", Spy, replace=True)
+    common = ["duration=0.5", "avoidance.method=sender_spy", "avoidance.neighbours=range",
+              "avoidance.sensing_range=1000"]
+    for engine in ("per_agent", "batched"):
+        for delay in (0.0, 0.1):
+            seen.clear()
+            run = simulate(load_scenario(CASE2, [*common, f"communication.delay={delay}", f"control.engine={engine}",
+                                                 "communication.range=1000"]))
+            for time, agents, senders, stamps in seen:
+                expected = 3 * len(agents) if time > delay - 1e-9 else 0  # all three others, beyond the graph
+                assert len(senders) == expected
+                assert np.allclose(stamps, time - delay)
+            sensed = run.metrics["messages"]["range_sensed"]
+            assert sensed["sent"] == 12 * 10 and sensed["age_max_s"] == pytest.approx(delay)
+
+
+def test_an_ideal_range_channel_flies_the_separating_rule_as_without_channel():
+    plain = simulate(load_scenario("swarm/box8", ["duration=2"]))
+    channel = simulate(load_scenario("swarm/box8", ["duration=2", "communication.range=1000"]))
+    assert plain.metrics["last_constraint_active_s"] is not None  # the rule poses rows: not vacuous
+    for key in ("position", "euler", "inputs", "desired"):
+        np.testing.assert_array_equal(channel.trajectory[key], plain.trajectory[key], err_msg=key)
+
+
 def test_a_lost_message_is_not_used():
     """Replaying the channel's seeded draws: the inbox always holds the newest message that was not lost."""
     network = Network(np.array([[0, 1, 1], [1, 0, 0], [1, 1, 0]]))

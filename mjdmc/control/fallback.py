@@ -48,8 +48,8 @@ class HoverFallback:
             command = np.zeros((states.n_agents, 4))
             if len(others):
                 command[others] = team.step_agents(time, states, others, sent)
-            elif getattr(team, "channel", None) is not None:
-                team.channel.transmit(sent)
+            elif hasattr(team, "transmit"):
+                team.transmit(sent)
         else:
             command = np.array(team.compute(time, states), dtype=float)
         hold = PositionHold(self.feedback, self.targets[held], self.limits)

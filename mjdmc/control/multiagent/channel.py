@@ -44,6 +44,7 @@ from mjdmc.errors import ConfigError
 from mjdmc.faults import Fault, active, fault_times
 
 CHANNEL_STREAM = 2  # the second entry of the seed sequence of the losses
+SENSING_STREAM = 3  # the same for the channel of range-sensed avoidance messages (`DmcTeam.range_channel`)
 MAX_DELAY_PERIODS = 10_000  # a bound on a typo, not a memory limit that matters before it
 
 
@@ -107,14 +108,15 @@ class Channel:
     with what everyone sends, then `deliver` the inbox of any agents."""
 
     def __init__(self, network: Network, config: CommunicationConfig, sample_time: float, seed: int,
-                 faults: tuple[Fault, ...] = (), true_positions: Callable[[], np.ndarray] | None = None):
+                 faults: tuple[Fault, ...] = (), true_positions: Callable[[], np.ndarray] | None = None,
+                 stream: int = CHANNEL_STREAM):
         self.network, self.config = network, config
         n = len(network.degree)
         self.receiver, self.sender = network.edges(np.arange(n))  # every edge, by receiver then sender
         self.first = np.concatenate([[0], np.cumsum(network.degree)])
         self.delay = config.delay_periods(sample_time)
         self.true_positions = true_positions
-        self.rng = np.random.default_rng([seed, CHANNEL_STREAM])
+        self.rng = np.random.default_rng([seed, stream])
         p, b = config.loss, config.burst
         self.burst_start = p / (b * (1 - p) + p) if p > 0 else 0.0
         self.silent_from = fault_times(faults, "silent", n)

@@ -15,7 +15,10 @@ Range-based delivery (`Network.deliver_within`, for avoidance with
 within a sensing range of the receiver's, whatever the graph.  The
 distance test is an elementwise sum of squares per (receiver, sender) pair,
 so a receiver's inbox is the same whether it is computed alone or with the
-team.  Communication faults belong here too.
+team.  With a `[communication]` channel the range-sensed messages go through
+a channel of their own over every pair (`DmcTeam.range_channel`, the same
+delay, loss and range), and `Inbox.within` keeps those whose last received
+position is within the sensing range.
 """
 
 from __future__ import annotations
@@ -55,6 +58,16 @@ class Inbox:
 
     def __len__(self) -> int:
         return len(self.sender)
+
+    def within(self, receiver_position: np.ndarray, sensing_range: float) -> "Inbox":
+        """The messages whose sent position is within `sensing_range` [m] of their receiver's position
+        `receiver_position` (A, 3) (an elementwise sum of squares, as `Network.deliver_within`)."""
+        gap = self.position - receiver_position[self.receiver]
+        keep = gap[:, 0] * gap[:, 0] + gap[:, 1] * gap[:, 1] + gap[:, 2] * gap[:, 2] <= sensing_range * sensing_range
+        return Inbox(receiver=self.receiver[keep], sender=self.sender[keep], position=self.position[keep],
+                     yaw=self.yaw[keep], stamp=self.stamp[keep],
+                     information=None if self.information is None else self.information[keep],
+                     prediction=None if self.prediction is None else self.prediction[keep])
 
 
 class Network:

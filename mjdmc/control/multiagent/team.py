@@ -122,17 +122,25 @@ class DmcTeam:
         #: what carries the messages from `broadcasts` to the inboxes: None, the network delivers every
         #: message at once; a `mjdmc.control.multiagent.channel.Channel` delays, loses and drops them
         self.channel = None
+        #: with range sensing and a channel: the channel of the range-sensed avoidance messages, over every
+        #: pair of agents (set by `mjdmc.realism`); None, they come at once from what is sent
+        self.range_channel = None
         self._solve_time = np.zeros((n, 4))
         self._active = np.zeros((n, 3), dtype=bool)
         # "deadlocks" only once the rule reports some (None in the metrics for rules that detect none)
         self._counters = {name: np.zeros(n, dtype=int) for name in COUNTERS if name != "deadlocks"}
 
     # -- the TeamController interface ---------------------------------------------------
+    def transmit(self, sent: Broadcasts) -> None:
+        """Hand this step's messages to the channels (none: they are delivered from `sent` at once)."""
+        for channel in (self.channel, self.range_channel):
+            if channel is not None:
+                channel.transmit(sent)
+
     def compute(self, time_now: float, states: AgentStates) -> np.ndarray:
         """(N, 4) axis inputs u = u_f + u_mpc; every agent from its own state and inbox."""
         sent = self.broadcasts(time_now, states)
-        if self.channel is not None:
-            self.channel.transmit(sent)
+        self.transmit(sent)
         for counter in self._counters.values():
             counter[:] = 0
         command = np.empty((self.n, 4))
@@ -155,8 +163,7 @@ class DmcTeam:
         agents = np.asarray(agents, dtype=int).reshape(-1)
         if sent is None:
             sent = self.broadcasts(time_now, states)
-        if self.channel is not None:
-            self.channel.transmit(sent)
+        self.transmit(sent)
         for counter in self._counters.values():
             counter[:] = 0
         if self.config.engine == "batched":
@@ -206,8 +213,12 @@ class DmcTeam:
         lower, upper = self.rate_bounds(agents, u_f)  # (5.7)-(5.8), in the decision variable's unit
         rows = None
         if self.rule is not None:
-            sensed = inbox if self.sensing_range is None else self.network.deliver_within(agents, sent,
-                                                                                          self.sensing_range)
+            if self.sensing_range is None:
+                sensed = inbox
+            elif self.range_channel is None:
+                sensed = self.network.deliver_within(agents, sent, self.sensing_range)
+            else:
+                sensed = self.range_channel.deliver(agents).within(own.position, self.sensing_range)
             plan = None if sent.prediction is None else sent.prediction[agents]
             rows = self.rule.rows(Knowledge(agents, time_now, own.position, own.velocity, free[:, :3], sensed,
                                             self.obstacle_centers, self.obstacle_radii, plan))
