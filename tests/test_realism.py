@@ -335,6 +335,13 @@ def test_an_ideal_range_channel_flies_the_separating_rule_as_without_channel():
         np.testing.assert_array_equal(channel.trajectory[key], plain.trajectory[key], err_msg=key)
 
 
+def test_the_separating_rule_waits_for_the_first_delayed_plans():
+    """Before a delaying channel delivers anything the rule has no plans to separate from (no crash), then rows."""
+    run = simulate(load_scenario("swarm/box8", ["duration=1", "communication.delay=0.25"]))
+    assert run.metrics["messages"]["range_sensed"]["age_max_s"] == pytest.approx(0.25)
+    assert run.metrics["last_constraint_active_s"] is not None and run.metrics["last_constraint_active_s"] >= 0.25
+
+
 def test_a_lost_message_is_not_used():
     """Replaying the channel's seeded draws: the inbox always holds the newest message that was not lost."""
     network = Network(np.array([[0, 1, 1], [1, 0, 0], [1, 1, 0]]))

@@ -5,10 +5,10 @@
 
 One campaign (`mjdmc.apps.campaign`: seeds, jittered starts, Wilson intervals, the same
 definition of *safe*) per point of the grid below, every point a set of scenario overrides on
-the thesis' Case 2 (4 agents, `scenarios/thesis/case2.toml`), 20 seeds each.  Entries marked
-`pending` (the separating rule and the 16-agent swap, which are not on this branch yet) are
-listed in the report and flown by no one: give them their overrides and remove `pending` when
-they land.  `tools/robustness_findings.md` (what the numbers say, written by hand from them) is
+the thesis' Case 2 (4 agents, `scenarios/thesis/case2.toml`), 20 seeds each, and the same
+factors for the separating rule (ours) on the Case 2 geometry and on the 16-agent swap
+(`scenarios/swarm/circle16.toml`).  Entries marked `pending` are listed in the report and flown
+by no one.  `tools/robustness_findings.md` (what the numbers say, written by hand from them) is
 included in the report as it is: rewrite it when the numbers change.  `--report-only` rewrites
 the doc from OUT/summary.json without flying.  Options: --seeds A-B, --duration S (default 60 s: Case 2's avoidance is over by
 33 s), --jobs J, --only FACTOR (a quick look at one factor), --quiet.  Every run's record is in
@@ -49,6 +49,9 @@ def noise(position: float) -> list[str]:
     return [f"sensing.position_noise={position:g}", f"sensing.velocity_noise={position:g}",
             f"sensing.attitude_noise={position / 5:g}", f"sensing.rate_noise={position / 5:g}", "sensing.rate=10"]
 
+#: the separating rule as the swarm scenarios fly it (ours; docs/avoidance.md)
+SEPARATING = ("avoidance.method=separating", "avoidance.neighbours=range", "control.tilt_limit=0.3")
+SWAP = "swarm/circle16"  # the 16-agent antipodal swap on a circle (scenarios/swarm/)
 AIR = ["physics.drag=true", "physics.ground_effect=true", "physics.downwash=true"]
 FAULT = 'faults=[{{agent = 1, time = 10.0, kind = "{}"}}]'
 TARGET = [*noise(0.05), "sensing.estimator=kalman", "communication.delay=0.1",
@@ -115,12 +118,15 @@ def grid() -> list[Point]:
     for kind in ("motor_out", "silent", "frozen", "hover"):
         points.append(Point("failed agent", f"agent 1 {kind} at 10 s", (FAULT.format(kind),)))
     points.append(Point("all at once", "5 cm + Kalman, 0.1 s, 20 %, 3 m/s + 1 m/s gusts", tuple(TARGET)))
-    separating = "the separating rule (avoidance.method = \"separating\") is not on this branch yet"
-    swap = "the 16-agent swap scenario is not on this branch yet"
-    points += [Point("separating", "as the Case 2 points, avoidance.method = \"separating\"", (),
-                     pending=separating),
-               Point("separating", "16-agent swap, the issue's target: 5 cm + Kalman, 0.1 s, 20 %, 3 m/s + 1 m/s gusts",
-                     tuple(TARGET), scenario="swarm/swap16", pending=f"{separating}; {swap}")]
+    # ours: the separating rule with range sensing and the tilt rows, as the swarm scenarios fly it
+    for label, overrides in (("nominal", ()), ("5 cm, Kalman", (*noise(0.05), "sensing.estimator=kalman")),
+                             ("0.1 s delay", ("communication.delay=0.1",)), ("20 % loss", ("communication.loss=0.2",)),
+                             ("3 m/s, 1 m/s gusts", ("physics.wind=[3.0, 0.0, 0.0]", "physics.gust=1.0", *AIR)),
+                             ("agent 1 motor_out at 10 s", (FAULT.format("motor_out"),)),
+                             ("all at once", TARGET)):
+        points.append(Point("separating, Case 2 geometry", label, (*SEPARATING, *overrides)))
+    for label, overrides in (("nominal", ()), ("all at once (the issue's target)", TARGET)):
+        points.append(Point("separating, 16-agent swap", label, (*SEPARATING, *overrides), scenario=SWAP))
     return points
 
 
@@ -257,7 +263,8 @@ def run_study(out: Path, doc: Path | None, seeds: range, duration: float, backen
                 rate_figure(folder / name, [r["label"] for r in flown],
                             {"safe": [(r["safe_runs"], r["runs"]) for r in flown],
                              "all agents safe": [(r["all_agents_safe_runs"], r["runs"]) for r in flown]},
-                            factor, f"Case 2: safe rate against {factor}")
+                            factor, f"safe rate against {factor}" if factor.startswith("separating") else
+                            f"Case 2: safe rate against {factor}")
                 shown[factor] = name
         summary = {"command": command, "scenario": SCENARIO, "seeds": [seeds[0], seeds[-1]], "jitter_m": START_JITTER,
                    "duration_s": duration, "interrupted": stopped is not None,

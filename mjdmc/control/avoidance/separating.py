@@ -60,6 +60,8 @@ slots would look deadlocked).
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
 from mjdmc.control.avoidance.rules import Knowledge, OutputRows, RuleContext, register_avoidance_rule, sampled_steps
@@ -139,6 +141,8 @@ class Separating:
     def _pair_rows(self, knowledge: Knowledge, own: np.ndarray) -> tuple[OutputRows, np.ndarray]:
         """The planes of every (agent, sender) message within range, and the deadlocks detected."""
         inbox, agents, steps = knowledge.inbox, knowledge.agents, self.steps
+        if inbox.prediction is None and len(inbox) == 0:  # nothing heard yet (a delaying channel)
+            inbox = dataclasses.replace(inbox, prediction=np.zeros((0, 3, knowledge.prediction.shape[2])))
         K = len(steps)
         gap_now = knowledge.position[inbox.receiver] - inbox.position
         distance = np.sqrt(gap_now[:, 0] ** 2 + gap_now[:, 1] ** 2 + gap_now[:, 2] ** 2)
