@@ -96,3 +96,17 @@ def test_the_command_writes_a_scenario_and_rejects_bad_input(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "--out: expected a .toml file" in err and "cannot place 40 goals" in err
     assert all(line.startswith("mjdmc: error:") for line in err.strip().splitlines())
+
+
+def test_the_command_replaces_only_files_it_wrote(tmp_path, capsys):
+    mine = tmp_path / "notes.toml"
+    mine.write_text('name = "mine"\n# my own scenario\n')
+    assert main(["generate", "circle", "--agents", "4", "--out", str(mine)]) == 2
+    assert "exists and was not written by mjdmc generate, so it is not replaced" in capsys.readouterr().err
+    assert mine.read_text() == 'name = "mine"\n# my own scenario\n'
+    out = tmp_path / "swap.toml"
+    assert main(["generate", "circle", "--agents", "4", "--out", str(out)]) == 0
+    assert main(["generate", "circle", "--agents", "6", "--out", str(out)]) == 0  # its own file: replaced
+    assert len(load_scenario(out).starts) == 6
+    assert main(["generate", "circle", "--agents", "4", "--out", str(tmp_path)]) == 2  # a folder
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["notes.toml", "swap.toml"]  # no partial files left

@@ -271,33 +271,9 @@ def test_a_delayed_message_is_used_exactly_delay_later():
     assert channel.stats.age_max == pytest.approx(0.15)
 
 
-def test_the_team_uses_the_delayed_messages():
-    """End to end: what the avoidance rule sees has the stamps of `delay` ago, in both engines."""
-    seen = []
-
-    class Spy:
-        wants_predictions = False
-
-        def __init__(self, config, context):
-            pass
-
-        def rows(self, knowledge):
-            seen.append((knowledge.time, knowledge.agents.tolist(), knowledge.inbox.stamp.copy()))
-            return OutputRows.none()
-
-    register_avoidance_rule("stamp_spy", Spy, replace=True)
-    for engine in ("per_agent", "batched"):
-        seen.clear()
-        simulate(load_scenario(CASE2, ["duration=0.5", "avoidance.method=stamp_spy", "communication.delay=0.1",
-                                       f"control.engine={engine}"]))
-        for time, agents, stamps in seen:
-            expected = 2 * len(agents) if time > 0.09 else 0  # every agent has two in-neighbours
-            assert len(stamps) == expected
-            assert np.allclose(stamps, time - 0.1)
-
-
-def test_range_sensed_messages_go_through_a_channel_of_their_own():
-    """avoidance.neighbours = "range" with a channel: every other agent's message, delayed like the graph's."""
+def _inbox_spy(name: str) -> list:
+    """Register the avoidance rule `name` that poses no rows and records (time, agents, senders, stamps) of
+    every inbox it is given; returns that record."""
     seen = []
 
     class Spy:
@@ -311,7 +287,26 @@ def test_range_sensed_messages_go_through_a_channel_of_their_own():
                          knowledge.inbox.stamp.copy()))
             return OutputRows.none()
 
-    register_avoidance_rule("sender_spy", Spy, replace=True)
+    register_avoidance_rule(name, Spy, replace=True)
+    return seen
+
+
+def test_the_team_uses_the_delayed_messages():
+    """End to end: what the avoidance rule sees has the stamps of `delay` ago, in both engines."""
+    seen = _inbox_spy("stamp_spy")
+    for engine in ("per_agent", "batched"):
+        seen.clear()
+        simulate(load_scenario(CASE2, ["duration=0.5", "avoidance.method=stamp_spy", "communication.delay=0.1",
+                                       f"control.engine={engine}"]))
+        for time, agents, _, stamps in seen:
+            expected = 2 * len(agents) if time > 0.09 else 0  # every agent has two in-neighbours
+            assert len(stamps) == expected
+            assert np.allclose(stamps, time - 0.1)
+
+
+def test_range_sensed_messages_go_through_a_channel_of_their_own():
+    """avoidance.neighbours = "range" with a channel: every other agent's message, delayed like the graph's."""
+    seen = _inbox_spy("sender_spy")
     common = ["duration=0.5", "avoidance.method=sender_spy", "avoidance.neighbours=range",
               "avoidance.sensing_range=1000"]
     for engine in ("per_agent", "batched"):

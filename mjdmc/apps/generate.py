@@ -43,6 +43,8 @@ seconds (the swaps' jams at the centre take most of the extra time).
 
 from __future__ import annotations
 
+import os
+import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -51,6 +53,9 @@ import numpy as np
 from mjdmc.errors import ConfigError
 
 KINDS = ("circle", "sphere", "box", "formation", "forest", "dense")
+GENERATED = "generated: mjdmc generate"  # how a generated file's description starts
+#: the description line of a generated file: `mjdmc generate` replaces only such files
+GENERATED_MARK = f'description = "{GENERATED}'
 #: what every generated scenario sets (docs/avoidance.md: the separating rule's defaults)
 DEFAULT_SETTINGS = {"tilt_limit": 0.3, "sensing_range": 12.0}
 #: Luis et al. (2020): 30 agents in 18 m^3 with r_min = 0.3 m; our 2 r_s = 1.5 m
@@ -201,7 +206,7 @@ def scenario_tree(o: Options) -> dict:
         avoidance.update(neighbours="range", sensing_range=DEFAULT_SETTINGS["sensing_range"])
     return {
         "name": name,
-        "description": f"generated: mjdmc generate {o.kind} --agents {n} --seed {o.seed} (mjdmc.apps.generate)",
+        "description": f"{GENERATED} {o.kind} --agents {n} --seed {o.seed} (mjdmc.apps.generate)",
         "duration": o.duration or float(10 * np.ceil((travel / 0.8 + 30) / 10)),
         "seed": o.seed,
         "control": {"tilt_limit": DEFAULT_SETTINGS["tilt_limit"], **({"solver": o.solver} if o.solver else {})},
@@ -254,6 +259,22 @@ def write_scenario(o: Options, out: Path) -> dict:
     import tomllib
 
     scenario_from_tree(tomllib.loads(text))  # what is written reads back as a valid scenario
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(text)
+    if out.is_dir():
+        raise ConfigError(f"--out {out}: is a folder; expected a .toml file")
+    if out.exists():
+        try:
+            head = out.read_text(encoding="utf-8", errors="replace").splitlines()[:2]
+        except OSError as err:
+            raise ConfigError(f"--out {out}: cannot be read to check it ({err.strerror or err})") from None
+        if not any(line.startswith(GENERATED_MARK) for line in head):
+            raise ConfigError(f"--out {out}: exists and was not written by mjdmc generate, so it is not replaced")
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        fd, name = tempfile.mkstemp(prefix=f".{out.name}.", suffix=".partial", dir=out.parent)
+        with os.fdopen(fd, "w", encoding="utf-8") as f:
+            f.write(text)
+        os.chmod(name, 0o644)
+        Path(name).replace(out)  # atomic: the old file or the new one, never half of one
+    except OSError as err:
+        raise ConfigError(f"--out {out}: cannot be written ({err.strerror or err})") from None
     return tree
