@@ -7,7 +7,10 @@ Each measurement is one subprocess with PYTHONPATH set to the checkout, flying
 `ring_scenario(N, timestep, duration, scene)` (`mjdmc.apps.bench_scene`) through
 `mjdmc.run.simulate` and printing its loop wall time; the two checkouts take
 turns, so machine load affects both alike.  Prints, per scene and N, the
-median wall times, real-time factors and the ratio new / old.
+median wall times, real-time factors and the ratio new / old.  A speed comparison needs both
+to fly the same trajectories: where the new checkout's default readings differ, give it the
+old one's with --new-control (e.g. setpoint_start=measured against checkouts before it became
+"previous"); the closest pair and QP failure columns show whether they do.
 """
 
 from __future__ import annotations
@@ -25,17 +28,22 @@ if os.path.isdir(os.path.join(os.environ["PYTHONPATH"], "mjdmc", "apps")):
     from mjdmc.apps.bench_scene import ring_scenario
 else:  # checkouts before the apps folder
     from mjdmc.bench_scene import ring_scenario
+from dataclasses import replace
 from mjdmc.run import simulate
 n, timestep, duration, scene = int(sys.argv[1]), float(sys.argv[2]), float(sys.argv[3]), sys.argv[4]
-m = simulate(ring_scenario(n, timestep, duration, scene)).metrics
+scenario = ring_scenario(n, timestep, duration, scene)
+control = json.loads(sys.argv[5])
+if control:
+    scenario = replace(scenario, control=replace(scenario.control, **control))
+m = simulate(scenario).metrics
 print(json.dumps({"wall": m["wall_time_s"], "min_pair": m["min_pair_distance_m"], "failures": m["qp_failures"]}))
 """
 
 
-def measure(checkout: str, n: int, timestep: float, duration: float, scene: str) -> dict:
+def measure(checkout: str, n: int, timestep: float, duration: float, scene: str, control: dict) -> dict:
     env = dict(os.environ, PYTHONPATH=checkout, MUJOCO_GL="disable")
-    out = subprocess.run([sys.executable, "-c", PROBE, str(n), repr(timestep), repr(duration), scene], env=env,
-                         capture_output=True, text=True, check=True, cwd="/tmp")
+    out = subprocess.run([sys.executable, "-c", PROBE, str(n), repr(timestep), repr(duration), scene,
+                          json.dumps(control)], env=env, capture_output=True, text=True, check=True, cwd="/tmp")
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
@@ -48,7 +56,12 @@ def main() -> None:
     parser.add_argument("--timestep", type=float, default=1 / 240)
     parser.add_argument("--duration", type=float, default=10.0)
     parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--new-control", action="append", default=[], metavar="KEY=VALUE",
+                        help="a [control] setting of the new checkout's runs only (a string), e.g. "
+                             "setpoint_start=measured to fly the reading the old checkout has, so that both fly "
+                             "the same trajectories")
     args = parser.parse_args()
+    new_control = dict(item.split("=", 1) for item in args.new_control)
     print(f"| scene | N | old wall [s] (× real time) | new wall [s] (× real time) | new / old | "
           f"min pair old / new [m] | QP failures old / new |")
     print("|---|---|---|---|---|---|---|")
@@ -57,7 +70,8 @@ def main() -> None:
             runs = {"old": [], "new": []}
             for _ in range(args.repeats):
                 for which in ("old", "new"):
-                    runs[which].append(measure(getattr(args, which), n, args.timestep, args.duration, scene))
+                    runs[which].append(measure(getattr(args, which), n, args.timestep, args.duration, scene,
+                                               new_control if which == "new" else {}))
             wall = {k: statistics.median(r["wall"] for r in v) for k, v in runs.items()}
             first = {k: v[0] for k, v in runs.items()}
             print(f"| {scene} | {n} | {wall['old']:.2f} ({args.duration / wall['old']:.1f}) | "

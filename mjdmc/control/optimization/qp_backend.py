@@ -24,7 +24,10 @@ rule that couples axes it changes from step to step.
   box-constrained optimum violates most - and rows still violated by the
   solution are added until none is (at most `MAX_ROUNDS` rounds, else the
   full problem).  A solution of the reduced problem that satisfies every row
-  is the solution of the full one (its feasible set is a subset).  Before
+  is the solution of the full one (its feasible set is a subset).  The
+  reduced QPs of two variables (the per-axis problems, n_u = 2) are solved
+  exactly by enumeration (`mjdmc.control.optimization.small_qp`), not by
+  ProxSuite, whose iterations stalled on some of them.  Before
   any of this, when the QP has rows only (the barrier's Newton steps), the
   previous solve's active rows are tried as a verified active-set guess
   (`mjdmc.control.optimization.active_set`).
@@ -38,6 +41,7 @@ import numpy as np
 import qpsolvers
 
 from mjdmc.control.optimization.active_set import ROW_TOLERANCE, verified_solution
+from mjdmc.control.optimization.small_qp import MAX_ROWS, two_variable_qp
 from mjdmc.errors import ConfigError
 
 BIG = 1e20  # ProxSuite's stand-in for an infinite bound
@@ -157,6 +161,8 @@ class ProxqpBackend:
         padded with copies of the first row whose bounds are +-BIG).  Returns (x, the rows' multipliers:
         > 0 at the upper bound, < 0 at the lower)."""
         m = len(C)
+        if len(g) == 2 and lb is None and ub is None and m <= MAX_ROWS:  # exact, no iterations (small_qp)
+            return two_variable_qp(H, g, C, l, u)
         cap = -(-m // 4) * 4
         pad = cap - m
         Cp = np.vstack([C, np.repeat(C[:1], pad, axis=0)]) if pad else C
