@@ -417,7 +417,8 @@ def causes(results: dict[str, dict[str, dict]]) -> list[str]:
         out.append(f"Computation time: our mean per-axis time is {min(ratios):.0f}-{max(ratios):.0f}x below "
                    "Table 6.2's MATLAB numbers: all agents are stepped together in NumPy (`control.engine = "
                    "batched`, an axis' time is its share), the QP of a Newton step is mostly answered by a "
-                   "KKT-verified active-set guess and otherwise by a persistent, warm-started ProxSuite solver, and "
+                   "KKT-verified active-set guess and otherwise exactly by enumeration (two variables) or by a "
+                   "persistent, warm-started ProxSuite solver, and "
                    "unconstrained problems need no QP. Runs share the CPU here (--jobs), so these times are upper "
                    "bounds; BENCHMARKS.md has single-core numbers.")
 
