@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 export MUJOCO_GL ?= disable
 
-.PHONY: demo test test-slow check-wheel reproduce swarm-report robustness bench bench-quick mutate clean
+.PHONY: demo test test-slow check-wheel reproduce swarm-report swarm-report-short robustness bench bench-quick mutate clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -26,6 +26,10 @@ reproduce: $(STAMP)
 swarm-report: $(STAMP)
 	$(BIN)/mjdmc campaign-report tools/swarm_grid.toml --out out/swarm --doc docs/swarm.md
 
+# the short grid (the separating rule, thesis geometries and N = 8, 16 swaps and boxes, 10 seeds, MuJoCo)
+swarm-report-short: $(STAMP)
+	$(BIN)/mjdmc campaign-report tools/swarm_grid_short.toml --out out/swarm_short --doc docs/swarm.md --jobs 2
+
 # the robustness study (Case 2 under noise, delay, loss, wind, failed agents); regenerates docs/robustness.md (+ figures)
 robustness: $(STAMP)
 	nice -n 10 $(BIN)/python tools/robustness.py --out out/robustness --doc docs/robustness.md --jobs 2
@@ -38,9 +42,10 @@ bench: $(STAMP)
 bench-quick: $(STAMP)
 	$(BIN)/mjdmc bench --quick
 
+# the default suite on two processes (pytest-xdist; CI has 2 cores): `-n 0` runs it in one
 test: $(STAMP)
 	tools/ensure_gl.sh
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n 2
 
 test-slow: $(STAMP)
 	$(BIN)/python -m pytest -q -m slow

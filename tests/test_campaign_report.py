@@ -128,17 +128,23 @@ def test_a_bad_grid_is_one_line_before_any_run(tmp_path, monkeypatch, capsys, ed
     assert snapshot(tmp_path) == before
 
 
-def test_the_committed_grid_names_every_thesis_geometry_and_the_pending_entries():
+def test_the_committed_grids_name_every_thesis_geometry_and_every_swarm_scenario():
+    thesis = sorted(f"thesis/{p.stem}" for p in (ROOT / "scenarios" / "thesis").glob("*.toml"))
+    swarm = sorted(f"swarm/{p.stem}" for p in (ROOT / "scenarios" / "swarm").glob("*.toml"))
     grid = load_grid(ROOT / "tools" / "swarm_grid.toml")
-    assert sorted(grid.scenarios) == sorted(f"thesis/{p.stem}" for p in (ROOT / "scenarios" / "thesis").glob("*.toml"))
-    assert len(grid.scenarios) == 16 and list(grid.methods) == ["thesis", "none"]
+    assert sorted(grid.scenarios) == sorted(thesis + swarm) and len(thesis) == 16 and len(swarm) == 16
+    assert list(grid.methods) == ["thesis", "none", "separating", "separating, range neighbours"]
     assert grid.plants == ("mujoco", "linear") and grid.seeds == range(1, 21) and grid.jitter == 0.001
-    pending = {name for _, name, _ in grid.pending}
-    assert pending == {"swarm/*", "separating", "separating, range neighbours"}
+    assert not grid.pending
     tasks = grid_tasks(grid)  # every cell loads
-    assert len(tasks) == 16 * 2 * 2 * 20
-    methods = {(dict(t.labels)["grid.scenario"], dict(t.labels)["grid.method"]): t.scenario.avoidance.method
+    assert len(tasks) == 32 * 4 * 2 * 20
+    methods = {(dict(t.labels)["grid.scenario"], dict(t.labels)["grid.method"]): t.scenario.avoidance
                for t in tasks}
-    assert methods["thesis/case4", "thesis"] == "case4" and methods["thesis/case3", "thesis"] == "case3"
-    assert {m for (_, label), m in methods.items() if label == "none"} == {"none"}
+    assert methods["thesis/case4", "thesis"].method == "case4" and methods["thesis/case3", "thesis"].method == "case3"
+    assert {a.method for (_, label), a in methods.items() if label == "none"} == {"none"}
+    assert methods["thesis/case2", "separating, range neighbours"].neighbours == "range"
+    assert methods["thesis/case2", "separating"].neighbours == "graph"
     assert {t.scenario.plant for t in tasks} == {"mujoco", "linear"}
+    short = load_grid(ROOT / "tools" / "swarm_grid_short.toml")
+    assert sorted(short.scenarios) == sorted(thesis + ["swarm/box8", "swarm/box16", "swarm/circle8", "swarm/circle16"])
+    assert {t.scenario.avoidance.method for t in grid_tasks(short)} == {"separating"}
