@@ -175,7 +175,9 @@ def markdown(summary: dict, figure_dir: str) -> str:
                   ""]
     lines += [
         "Every point is one campaign of the thesis' **Case 2** (`thesis/case2`: 4 agents, ring of 7.5 m at 15 m, "
-        "Case 2's avoidance, r_s = 0.75 m) with the overrides listed under the tables. *safe*: no pair closer than "
+        "Case 2's avoidance, r_s = 0.75 m) with the overrides listed under the tables; the points of the separating "
+        "rule (ours) fly the same geometry, or the 16-agent antipodal swap (`swarm/circle16`), with that rule's "
+        "overrides. *safe*: no pair closer than "
         "2 r_s, no MuJoCo contact, among the agents still flying (an agent whose rotor failed is left out from its "
         "fault on; docs/campaigns.md); *all agents safe* counts the same without leaving anyone out. Rates: "
         "count/runs (rate, 95 % Wilson interval). Closest pair: min / p5 / median over the runs [m]; tilt: the "
