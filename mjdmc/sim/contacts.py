@@ -48,11 +48,13 @@ class ContactMonitor:
         self._ground = mujoco.mj_name2id(scene.model, mujoco.mjtObj.mjOBJ_GEOM, "ground")
         self._z = scene.qpos_adr + 2
         self._flown = np.zeros(scene.n_agents, dtype=bool)
+        self._all_flown = False  # every quad has flown: `_flown` no longer changes
         self.counts = ContactCounts()
 
     def update(self) -> None:
-        if not self._flown.all():
+        if not self._all_flown:
             self._flown |= self._data.qpos[self._z] > AIRBORNE_HEIGHT
+            self._all_flown = bool(self._flown.all())
         ncon = self._data.ncon
         if ncon == 0:
             return

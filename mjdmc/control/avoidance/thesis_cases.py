@@ -95,6 +95,8 @@ def _first_conflict_bounds(distance: np.ndarray, along: np.ndarray, other: np.nd
     near = distance <= r_a
     hit = near.any(axis=1)
     rows = np.flatnonzero(hit)
+    if not len(rows):
+        return rows, np.empty(0), np.empty(0)
     k1 = near[rows].argmax(axis=1)  # the earliest step of the conflict
     sigma1 = along[rows, k1]
     if side_rule:
@@ -180,8 +182,9 @@ class Case2:
             along = free[np.arange(len(agent)), axis]
             other = inbox.position[np.arange(len(agent)), axis]
             rows, low, high = _first_conflict_bounds(distance, along, other, axis, self.r_a, self.side)
-            np.maximum.at(lower, (agent[rows], axis[rows]), low)
-            np.minimum.at(upper, (agent[rows], axis[rows]), high)
+            if len(rows):
+                np.maximum.at(lower, (agent[rows], axis[rows]), low)
+                np.minimum.at(upper, (agent[rows], axis[rows]), high)
         return OutputRows.axis_bounds(lower, upper, self.horizon)
 
 
@@ -205,8 +208,9 @@ class Case4:
             axis = np.tile(np.arange(3), A * M)
             rows, low, high = _first_conflict_bounds(clearance[agent, obstacle], free[agent, axis],
                                                      centers[obstacle, axis], axis, self.r_a, self.side)
-            np.maximum.at(lower, (agent[rows], axis[rows]), low)
-            np.minimum.at(upper, (agent[rows], axis[rows]), high)
+            if len(rows):
+                np.maximum.at(lower, (agent[rows], axis[rows]), low)
+                np.minimum.at(upper, (agent[rows], axis[rows]), high)
         return OutputRows.axis_bounds(lower, upper, self.horizon)
 
 

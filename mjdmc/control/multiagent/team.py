@@ -310,7 +310,8 @@ class DmcTeam:
             desired[:, [0, 1, 3]] = consensus_update(cfg.consensus, mine, theirs, receiver, relative, degree,
                                                      cfg.sample_time)
         roots = degree == 0
-        desired[np.ix_(roots, [0, 1, 3])] = self.start[np.ix_(agents[roots], [0, 1, 3])]
+        if roots.any():
+            desired[np.ix_(roots, [0, 1, 3])] = self.start[np.ix_(agents[roots], [0, 1, 3])]
         return desired
 
     def slot(self, agent: int, slot: int) -> ProblemSlot:

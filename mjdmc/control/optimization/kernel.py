@@ -48,7 +48,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from mjdmc.control.optimization.active_set import rows_satisfied, verified_solution
-from mjdmc.control.optimization.linalg import matvec, quadratic, rows_times, solve
+from mjdmc.control.optimization.linalg import add_to_diagonal, matvec, quadratic, row_sum, rows_times, solve
 from mjdmc.control.optimization.problem import BatchSolution, MoveBatch
 from mjdmc.control.optimization.qp_backend import check_solver, make_backend
 from mjdmc.control.optimization.relaxation import RelaxationLp
@@ -184,12 +184,9 @@ def _solve_barrier(batch: MoveBatch, slots, settings: KernelSettings) -> BatchSo
     if rows is not None:
         C, low, high = rows.matrix, rows.low.copy(), rows.high.copy()
         x = _phase_one(x, H, c, C, low, high, inner_low, inner_up, slots, settings, out)
-    n = batch.n
-    diagonal = np.arange(n)
 
     def cost(z):
-        return 0.5 * quadratic(H, z) + np.sum(c * z, axis=1) - mu * np.sum(np.log(upper - z) + np.log(z - lower),
-                                                                           axis=1)
+        return 0.5 * quadratic(H, z) + row_sum(c * z) - mu * row_sum(np.log(upper - z) + np.log(z - lower))
 
     iterations = out.newton_iterations
     done = np.zeros(batch.size, dtype=bool)
@@ -201,7 +198,7 @@ def _solve_barrier(batch: MoveBatch, slots, settings: KernelSettings) -> BatchSo
             inv_up, inv_low = 1.0 / to_up, 1.0 / to_low
             grad = matvec(H, x) + c + mu * (inv_up - inv_low)
             hess = H.copy()
-            hess[:, diagonal, diagonal] += mu * (inv_up * inv_up + inv_low * inv_low)
+            add_to_diagonal(hess, mu * (inv_up * inv_up + inv_low * inv_low))
             step = -solve(hess, grad)
             if rows is not None:
                 gx = rows_times(C, x)
@@ -219,7 +216,7 @@ def _solve_barrier(batch: MoveBatch, slots, settings: KernelSettings) -> BatchSo
                             done[p] = True
                         else:
                             step[p] = s
-            decrement = -np.sum(grad * step, axis=1)
+            decrement = -row_sum(grad * step)
             done |= decrement <= 2 * tol * np.maximum(1.0, np.abs(f0))
             if done.all():
                 break
