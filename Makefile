@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 export MUJOCO_GL ?= disable
 
-.PHONY: demo test test-slow check-wheel reproduce swarm-report swarm-report-short robustness bench bench-quick mutate clean
+.PHONY: demo test test-slow check-wheel reproduce swarm-report swarm-report-short robustness bench bench-quick mutate mutate-sample clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -57,6 +57,13 @@ mutate: $(STAMP)
 	nice -n 15 $(BIN)/mutmut run --max-children 1
 	$(BIN)/mutmut export-cicd-stats && cat mutants/mutmut-cicd-stats.json
 	$(BIN)/mutmut results
+
+# the mutation score from a seeded random sample of 400 mutants (tools/mutate_sample.py; docs/testing.md)
+mutate-sample: $(STAMP)
+	$(BIN)/python -m pip install --quiet -e '.[test,mutate]'
+	test -d mutants || nice -n 15 $(BIN)/mutmut run --max-children 1 nomatch || true
+	nice -n 15 $(BIN)/python tools/mutate_sample.py run
+	$(BIN)/python tools/mutate_sample.py report
 
 # a non-editable wheel in a fresh venv flies thesis/case2 from outside the checkout
 check-wheel:

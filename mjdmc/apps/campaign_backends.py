@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import itertools
 import logging
+import multiprocessing
 import os
 import re
 import signal
@@ -105,6 +106,7 @@ class LocalSession:
     def run_all(self, function: Callable[[Any], Any], items: Sequence) -> Iterator[tuple[int, Any]]:
         if not items:
             return
+        others = set(multiprocessing.active_children())  # the caller's own child processes, left alone
         pool = ProcessPoolExecutor(min(self.jobs, len(items)), initializer=_worker_signals)
         try:
             futures = {pool.submit(function, item): k for k, item in enumerate(items)}
@@ -120,7 +122,7 @@ class LocalSession:
                         raise MjdmcError(f"a run raised {type(err).__name__}: {_one_line(err)}") from err
                     yield futures[future], result
         finally:
-            _stop_pool(pool)
+            _stop_pool(pool, others)
 
     def close(self) -> None:
         pass
@@ -132,10 +134,11 @@ def _worker_signals() -> None:
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
 
 
-def _stop_pool(pool: ProcessPoolExecutor) -> None:
-    """Cancel what has not started and terminate the workers still flying a run."""
-    # the executor has no public way to stop a running call before Python 3.14 (terminate_workers)
-    processes = list((getattr(pool, "_processes", None) or {}).values())  # shutdown() forgets them
+def _stop_pool(pool: ProcessPoolExecutor, others: set) -> None:
+    """Cancel what has not started and terminate the workers still flying a run (the child processes
+    started since `others` were: the executor has no public way to stop a running call before
+    Python 3.14's terminate_workers, and its shutdown() forgets its workers)."""
+    processes = [p for p in multiprocessing.active_children() if p not in others]
     pool.shutdown(wait=False, cancel_futures=True)
     for process in processes:
         if process.is_alive():
