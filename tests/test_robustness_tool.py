@@ -47,3 +47,41 @@ def test_the_study_refuses_bad_options_in_one_line(tmp_path, capsys):
     ours = [p for p in grid if p.factor.startswith("separating")]
     assert {p.scenario for p in ours} == {"thesis/case2", "swarm/circle16"} and len(ours) == 9
     assert all("avoidance.method=separating" in p.overrides for p in ours)
+
+
+def test_reuse_takes_unchanged_points_and_refuses_a_changed_one(tmp_path, capsys, monkeypatch):
+    """--reuse OLD: a point unchanged from OLD is not flown again (its first seed is, as a check) and its
+    runs are OLD's; a point whose overrides changed is flown; a reused point that flies differently now
+    is a one-line error."""
+    tool = _tool()
+    old, new = tmp_path / "old", tmp_path / "new"
+    args = ["--seeds", "1-2", "--duration", "0.2", "--jobs", "1", "--only", "failed agent", "--quiet"]
+    assert tool.main(["--out", str(old), *args]) == 0
+    changed = tool.FAULT.format("hover")
+    grid = tool.grid
+
+    def edited():  # the hover point now fails at 9 s: a changed point
+        return [tool.Point(p.factor, p.label, (changed.replace("10.0", "9.0"),)) if p.overrides == (changed,) else p
+                for p in grid()]
+
+    monkeypatch.setattr(tool, "grid", edited)
+    flown = []
+    original = tool.seeded_runs
+    monkeypatch.setattr(tool, "seeded_runs", lambda *a, **k: flown.append(len(a[1])) or original(*a, **k))
+    assert tool.main(["--out", str(new), "--reuse", str(old), *args]) == 0
+    assert flown == [1, 1, 1, 2]  # three reused points checked with one seed each, the changed one flown
+    summary = json.loads((new / "summary.json").read_text())
+    assert summary["runs"] == 8 and len(summary["reused"]["points"]) == 3
+    records = [json.loads(line) for line in (new / "runs.jsonl").read_text().splitlines()]
+    before = {json.dumps({k: r[k] for k in ("seed", "metrics")}) for r in
+              (json.loads(line) for line in (old / "runs.jsonl").read_text().splitlines()) if r["labels"]["point"] != "3"}
+    assert before <= {json.dumps({k: r[k] for k in ("seed", "metrics")}) for r in records}
+    # a reused point whose first seed now flies differently
+    monkeypatch.setattr(tool, "CHECKED", ("wall_time_s",))  # differs from run to run
+    assert tool.main(["--out", str(tmp_path / "third"), "--reuse", str(old), *args]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "flies differently now" in err and "re-fly it" in err
+    assert not (tmp_path / "third").exists()
+    # an OLD of other seeds is refused
+    assert tool.main(["--out", str(tmp_path / "fourth"), "--reuse", str(old), *args[:1], "1-3", *args[2:]]) == 2
+    assert "--reuse" in capsys.readouterr().err

@@ -1,6 +1,8 @@
 """The separating rule's rows: planes between the plans, the buffer, obstacle tangents, range sensing,
 deadlocks (mjdmc.control.avoidance.separating)."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -14,8 +16,11 @@ N_P = 30
 
 
 def make_rule(n, params=None, centers=np.zeros((0, 3)), radii=np.zeros(0), sensing_range=10.0):
-    config = AvoidanceConfig("separating", safety_radius=R_S, params=params or {}, neighbours="range",
-                             sensing_range=sensing_range)
+    """The rule with `params`; without a reserve unless they give one (the geometry tests pose the
+    buffer of r_s itself; the reserve's own tests and `test_the_default_reserve_is_a_tenth_of_a_metre`
+    give it)."""
+    config = AvoidanceConfig("separating", safety_radius=R_S, params={"reserve": 0.0, **(params or {})},
+                             neighbours="range", sensing_range=sensing_range)
     config.validate(n)
     return avoidance_rule("separating").factory(config, RuleContext(n, N_P, 0.05, centers, radii))
 
@@ -90,6 +95,58 @@ def test_the_buffer_splits_the_margin_above_a_tightening_floor(apart):
     slack = w @ plans[0, :, 0] - low
     floor = R_S + np.minimum(0.05, 0.001 * (sampled_steps(N_P, 0.2) - 1))
     np.testing.assert_array_equal(slack >= -1e-12, apart / 2 >= floor - 1e-12)
+
+
+@pytest.mark.parametrize("apart", [3.0, 1.7, 1.2])
+def test_a_fixed_reserve_raises_the_agents_own_half_of_the_buffer(apart):
+    """params.reserve r: the buffer of the agent's own half is the one of a safety radius r_s + r
+    (floor r_s + r + f_k, at most r_s + r + margin), so a pair's plans keep 2 (r_s + r) apart."""
+    plans = np.array([np.tile([[0.0], [0.0], [5.0]], N_P), np.tile([[apart], [0.0], [5.0]], N_P)])
+    rows = make_rule(2, {"margin": 0.1, "reserve": 0.2}).rows(knowledge(plans[:, :, 0], plans))
+    _, _, low = rows_of(rows, 0)
+    buffer = low - (-apart / 2)
+    steps = sampled_steps(N_P, 0.2)
+    floor = np.minimum(0.05, 0.001 * (steps - 1))
+    np.testing.assert_allclose(buffer, np.maximum(R_S + 0.2 + floor, np.minimum(R_S + 0.3, apart / 2)), atol=1e-12)
+
+
+def test_the_default_reserve_is_a_tenth_of_a_metre():
+    plans = np.array([np.tile([[0.0], [0.0], [5.0]], N_P), np.tile([[1.5], [0.0], [5.0]], N_P)])
+    config = AvoidanceConfig("separating", safety_radius=R_S, neighbours="range", sensing_range=10.0)
+    config.validate(2)
+    default = avoidance_rule("separating").factory(config, RuleContext(2, N_P, 0.05, np.zeros((0, 3)), np.zeros(0)))
+    seen = knowledge(plans[:, :, 0], plans)
+    np.testing.assert_array_equal(default.rows(seen).lower, make_rule(2, {"reserve": 0.1}).rows(seen).lower)
+    assert not np.array_equal(default.rows(seen).lower, make_rule(2).rows(seen).lower)
+
+
+def test_the_adaptive_reserve_follows_how_far_an_agent_lands_from_its_plan():
+    """params.reserve_gain g: the reserve is g times a decaying peak of |position - the agent's own plan
+    for this step| (time constant reserve_window); none before the first plan."""
+    dt, g, window = 0.05, 2.0, 1.0
+    plans = np.array([straight([0, 0, 5], [1.0, 0, 0]), straight([3, 0, 5], [-1.0, 0, 0])])
+    rule = make_rule(2, {"reserve_gain": g, "reserve_window": window})
+    first = rule.rows(knowledge(plans[:, :, 0] - np.array([[1.0, 0, 0], [-1.0, 0, 0]]) * dt, plans, time=0.0))
+    plain = make_rule(2).rows(knowledge(plans[:, :, 0] - np.array([[1.0, 0, 0], [-1.0, 0, 0]]) * dt, plans))
+    np.testing.assert_array_equal(first.lower, plain.lower)  # nothing planned yet: no reserve
+    landed = plans[:, :, 0] + np.array([[0.0, 0.04, 0.0], [0.0, 0.0, 0.0]])  # agent 0 lands 4 cm off its plan
+    later = plans[:, :, 1:].copy()
+    later = np.concatenate([later, later[:, :, -1:]], axis=2)
+    second = rule.rows(knowledge(landed, later, time=dt))
+    reference = make_rule(2).rows(knowledge(landed, later, time=dt))
+    _, _, low = rows_of(second, 0)
+    _, _, ref = rows_of(reference, 0)
+    floor_lift = low - ref  # the reserve where the plan's clearance does not decide the buffer
+    assert np.all(floor_lift >= -1e-12) and np.max(floor_lift) == pytest.approx(g * 0.04, abs=1e-9)
+    _, _, low_j = rows_of(second, 1)
+    _, _, ref_j = rows_of(reference, 1)
+    np.testing.assert_allclose(low_j, ref_j, atol=1e-12)  # agent 1 landed on its plan: no reserve
+    # the peak decays with the window when the agent lands on its plan again
+    again = np.concatenate([later[:, :, 1:], later[:, :, -1:]], axis=2)
+    third = rule.rows(knowledge(later[:, :, 0], again, time=2 * dt))
+    _, _, low3 = rows_of(third, 0)
+    _, _, ref3 = rows_of(make_rule(2).rows(knowledge(later[:, :, 0], again, time=2 * dt)), 0)
+    assert np.max(low3 - ref3) == pytest.approx(g * 0.04 * np.exp(-dt / window), abs=1e-9)
 
 
 def test_rows_are_stiffer_at_the_first_steps():
@@ -219,6 +276,29 @@ def test_moving_agents_are_not_deadlocked():
     for step in range(40):
         rows = rule.rows(knowledge(plans[:, :, 0], plans, time=0.05 * step))
         assert not rows.deadlocks.any()
+
+
+@pytest.mark.parametrize("age", [1, 2, 5])
+def test_a_late_plan_is_read_at_the_receivers_times(age):
+    """A plan stamped `age` periods ago (a delayed message, or the last one kept after losses) gives
+    the rows of a fresh plan that is the same trajectory read `age` steps further on (its last point
+    held past its end): both plans are compared at the same times."""
+    dt, now = 0.05, 3.0
+    plans = np.array([straight([0, 0, 5], [1.0, 0, 0]), straight([4, 0.3, 5], [-1.0, 0, 0])])
+    late = knowledge(plans[:, :, 0], plans, time=now)
+    stamps = np.where(late.inbox.sender == 1, now - age * dt, now)
+    late = dataclasses.replace(late, inbox=dataclasses.replace(late.inbox, stamp=stamps))
+    shifted = plans.copy()
+    shifted[1] = plans[1][:, np.minimum(np.arange(N_P) + age, N_P - 1)]
+    fresh = knowledge(plans[:, :, 0], shifted, time=now)
+    fresh = dataclasses.replace(fresh, inbox=dataclasses.replace(fresh.inbox, position=late.inbox.position))
+    got, expected = make_rule(2).rows(late), make_rule(2).rows(fresh)
+    mine = got.agent == 0
+    np.testing.assert_array_equal(got.weights[mine], expected.weights[expected.agent == 0])
+    np.testing.assert_array_equal(got.lower[mine], expected.lower[expected.agent == 0])
+    # and it is not what reading the late plan as if it were fresh gives
+    stale = make_rule(2).rows(knowledge(plans[:, :, 0], plans, time=now))
+    assert not np.allclose(stale.lower[stale.agent == 0], got.lower[mine])
 
 
 def test_each_agent_gets_the_same_rows_alone_as_in_the_team():

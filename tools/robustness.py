@@ -13,6 +13,13 @@ included in the report as it is: rewrite it when the numbers change.  `--report-
 the doc from OUT/summary.json without flying.  Options: --seeds A-B, --duration S (default 60 s: Case 2's avoidance is over by
 33 s), --jobs J, --only FACTOR (a quick look at one factor), --quiet.  Every run's record is in
 OUT/runs.jsonl and OUT/runs.csv; OUT/summary.json holds the statistics of every point.
+
+`--reuse OLD` (an earlier study's OUT, same seeds, duration and start jitter) takes the runs of
+every point whose factor, label and overrides are unchanged from OLD instead of flying them
+again, and flies the others: for a change that affects some points only (e.g. the separating
+rule's).  Each reused point's first seed is flown again, and the study stops with a one-line
+error if its metrics differ from OLD's (the code it ran has changed: re-fly it); the report
+lists the reused points and OLD's command.
 """
 
 from __future__ import annotations
@@ -173,6 +180,11 @@ def markdown(summary: dict, figure_dir: str) -> str:
     if summary["interrupted"]:
         lines += [f"**Partial: stopped by {summary['stopped_by']}; the numbers are those of the runs that finished.**",
                   ""]
+    if summary.get("reused"):
+        reused = summary["reused"]
+        lines += [f"{len(reused['points'])} points were not flown again (`--reuse`): their runs are those of "
+                  f"`{reused['from']}`, and the first seed of each, flown again, gave the same metrics. They are: "
+                  + "; ".join(reused["points"]) + ". The wall time is this run's.", ""]
     lines += [
         "Every point is one campaign of the thesis' **Case 2** (`thesis/case2`: 4 agents, ring of 7.5 m at 15 m, "
         "Case 2's avoidance, r_s = 0.75 m) with the overrides listed under the tables; the points of the separating "
@@ -234,21 +246,75 @@ def check_doc(doc: Path) -> None:
     check_output_folder(doc.parent / doc.stem, key="--doc")
 
 
+#: the metrics a reused point's re-flown first seed must reproduce exactly
+CHECKED = ("min_pair_distance_m", "min_obstacle_clearance_m", "max_tilt_rad", "final_formation_error_m")
+
+
+def reusable(old: Path, points: list[Point], seeds: range, duration: float) -> tuple[dict[int, list[dict]], str]:
+    """{point index: OLD's records of that point} for the points unchanged from the study in `old`, and
+    OLD's command (one-line ConfigError if OLD is not a study of the same seeds, duration and jitter)."""
+    try:
+        summary = json.loads((old / "summary.json").read_text(encoding="utf-8"))
+        records = [json.loads(line) for line in (old / "runs.jsonl").read_text(encoding="utf-8").splitlines()]
+    except (OSError, ValueError) as err:
+        raise ConfigError(f"--reuse {old}: expected an earlier study's output folder ({err})") from None
+    if (summary.get("seeds") != [seeds[0], seeds[-1]] or summary.get("duration_s") != duration
+            or summary.get("jitter_m") != START_JITTER or summary.get("interrupted")):
+        raise ConfigError(f"--reuse {old}: expected a finished study of seeds {seeds[0]}-{seeds[-1]}, "
+                          f"{duration:g} s, jitter {START_JITTER:g} m; got seeds {summary.get('seeds')}, "
+                          f"{summary.get('duration_s')} s, jitter {summary.get('jitter_m')} m")
+    by_key = {(r["factor"], r["label"], tuple(r["overrides"])): j for j, r in enumerate(summary["points"])
+              if "pending" not in r}
+    found = {}
+    for k, point in enumerate(points):
+        j = by_key.get((point.factor, point.label, point.overrides))
+        mine = [r for r in records if r["labels"].get("point") == str(j)]
+        if j is not None and not point.pending and sorted(r["seed"] for r in mine) == list(seeds):
+            found[k] = sorted(mine, key=lambda r: r["seed"])
+    return found, summary.get("command", "")
+
+
+def _check_reused(records: list[dict], reused: dict[int, list[dict]], points: list[Point]) -> None:
+    """One-line ConfigError where a reused point's re-flown first seed differs from the reused record."""
+    for r in records:
+        if r["labels"].get("check") is None:
+            continue
+        k = int(r["labels"]["point"])
+        old = reused[k][0]
+        new_m, old_m = r["metrics"] or {}, old["metrics"] or {}
+        differs = [key for key in CHECKED if new_m.get(key) != old_m.get(key)] + \
+            (["safe"] if r["safe"] != old["safe"] else [])
+        if differs:
+            raise ConfigError(f"--reuse: point {points[k].factor!r} / {points[k].label!r} flies differently now "
+                              f"(seed {r['seed']}: {differs[0]} {new_m.get(differs[0])} against "
+                              f"{old_m.get(differs[0])}): re-fly it (without --reuse)")
+
+
 def run_study(out: Path, doc: Path | None, seeds: range, duration: float, backend: Backend, only: str | None,
-              command: str, quiet: bool) -> int:
+              command: str, quiet: bool, reuse: Path | None = None) -> int:
     points = [p for p in grid() if only is None or p.factor == only]
     if not points:
         raise ConfigError(f"--only: expected one of {sorted({p.factor for p in grid()})}, got {only!r}")
+    reused, reused_command = reusable(reuse, points, seeds, duration) if reuse is not None else ({}, "")
     tasks: list[Task] = []
     for k, point in enumerate(points):
         if point.pending:
             continue
-        tasks += seeded_runs(point.scenario, seeds, point.jitter, [*point.overrides, f"duration={duration!r}"],
-                             (("point", str(k)),))
+        flown = seeds[:1] if k in reused else seeds
+        labels = (("point", str(k)), ("check", "1")) if k in reused else (("point", str(k)),)
+        tasks += seeded_runs(point.scenario, flown, point.jitter, [*point.overrides, f"duration={duration!r}"],
+                             labels)
     if doc is not None:
         check_doc(doc)
 
     def finish(folder: Path, records: list[dict], stopped, wall: float) -> dict:
+        if stopped is None:
+            _check_reused(records, reused, points)
+        records = [r for r in records if r["labels"].get("check") is None]
+        for k, old in reused.items():
+            records += [dict(r, index=len(tasks) + k * len(seeds) + n, labels={"point": str(k)}, reused=True)
+                        for n, r in enumerate(old)]
+        records.sort(key=lambda r: (int(r["labels"]["point"]), r["seed"]))
         write_runs(folder, records)
         rows, shown = [], {}
         for k, point in enumerate(points):
@@ -271,7 +337,9 @@ def run_study(out: Path, doc: Path | None, seeds: range, duration: float, backen
         summary = {"command": command, "scenario": SCENARIO, "seeds": [seeds[0], seeds[-1]], "jitter_m": START_JITTER,
                    "duration_s": duration, "interrupted": stopped is not None,
                    "stopped_by": None if stopped is None else str(stopped), "runs": len(records),
-                   "wall_time_s": wall, "machine": machine(), "points": rows, "figures": shown}
+                   "wall_time_s": wall, "machine": machine(), "points": rows, "figures": shown,
+                   "reused": {"from": reused_command, "points": [f"{points[k].factor} / {points[k].label}"
+                                                                 for k in sorted(reused)]} if reused else None}
         write_json(folder / "summary.json", summary)
         (folder / "REPORT.md").write_text(markdown(summary, "."), encoding="utf-8")
         return summary
@@ -306,6 +374,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--duration", type=float, default=60.0)
     parser.add_argument("--jobs", type=int)
     parser.add_argument("--only")
+    parser.add_argument("--reuse", type=Path, metavar="OLD",
+                        help="take the runs of the points unchanged from the study in OLD (module docstring)")
     parser.add_argument("--quiet", action="store_true")
     parser.add_argument("--report-only", action="store_true",
                         help="rewrite --doc from OUT/summary.json (and OUT's figures) without flying")
@@ -325,7 +395,7 @@ def main(argv: list[str] | None = None) -> int:
     command = "tools/robustness.py " + " ".join(shlex.quote(a) for a in (argv if argv is not None else sys.argv[1:]))
     try:
         return run_study(args.out, args.doc, parse_seeds(args.seeds), args.duration, Backend(jobs=args.jobs),
-                         args.only, command, args.quiet)
+                         args.only, command, args.quiet, args.reuse)
     except ConfigError as err:
         print(f"robustness: error: {err}", file=sys.stderr)
         return 2

@@ -17,7 +17,22 @@ al. 2020 compares predicted trajectories).  The constrained steps are the
 whole horizon (`params.steps` = 0; or the first K steps), sampled at
 growing spacing (`sampled_steps(K, params.step_growth)`: 27 of 180 steps),
 and, on demand as in Luis et al. 2020, only for pairs whose plans come
-within 2 (r_s + margin) + `params.conflict` of each other somewhere.
+within 2 (r_s + margin) + `params.conflict` of each other somewhere.  A
+plan that arrives late (a delayed message, or the last one kept while
+newer ones are lost: `[communication]`) is read at the same times as the
+agent's own, from its time stamp: a plan sent a control periods ago is read
+a steps further on (its last step beyond its end).
+
+Each agent's half of a plane is posed for a radius r_s + reserve
+(`params.reserve`, 0.1 m; everywhere r_s appears below): the room an agent
+keeps for landing off its own plan, by gusts, sensor noise or estimation
+error, so that where both plans sit on the floor of their buffers the pair
+still keeps 2 r_s when each lands up to `reserve` off its plan.  Optionally
+the reserve grows with how far the agent does land off its plan:
+`params.reserve_gain` g adds g times a decaying peak (time constant
+`params.reserve_window`, 2 s) of |position - the agent's plan for this
+step| (0 by default: measured, it helped less than the fixed reserve,
+docs/avoidance.md).
 
 The buffer splits the margin (`params.margin`, above r_s) so that the two
 plans satisfy their rows where they can, above a floor that tightens along
@@ -69,7 +84,7 @@ from mjdmc.errors import ConfigError
 
 #: the rule's parameters (`[avoidance.params]`) and their defaults (docs/avoidance.md)
 DEFAULTS = {"steps": 0, "step_growth": 0.2, "margin": 0.1, "tightening": 0.001, "conflict": 2.0, "stiffness": 100.0,
-            "deadlock_time": 2.0, "deadlock_speed": 0.2, "deadlock_band": 0.3, "deadlock_angle": 25.0,
+            "reserve": 0.1, "reserve_gain": 0.0, "reserve_window": 2.0, "deadlock_time": 2.0, "deadlock_speed": 0.2, "deadlock_band": 0.3, "deadlock_angle": 25.0,
             "deadlock_hold": 8.0}
 
 
@@ -95,10 +110,10 @@ def check_separating(config, n_agents: int) -> None:
             raise ConfigError(f"avoidance.params.{key}: expected a number >= 0, got {value!r}")
 
 
-def _buffer(along: np.ndarray, r_s: float, margin: float, floor: np.ndarray) -> np.ndarray:
+def _buffer(along: np.ndarray, r_s, margin: float, floor: np.ndarray) -> np.ndarray:
     """b = max(r_s + floor(k), min(r_s + margin, along)): the plan's own clearance `along` (E, K) [m]
     where it lies in the margin (so the shifted previous plan stays feasible), never below the
-    tightened floor r_s + floor(k) (K,)."""
+    tightened floor r_s + floor(k) (K,); r_s [m] a number or (E, 1) (the radius plus a reserve)."""
     return np.maximum(r_s + floor, np.minimum(r_s + margin, along))
 
 
@@ -121,6 +136,12 @@ class Separating:
         # [m] and the far steps by s / 10
         self.stiffness = float(p["stiffness"]) ** (1.0 - self.floor / max(self.margin, 1e-12))
         self.dt = context.sample_time
+        # the reserve added to r_s in an agent's own half of every plane: fixed, plus `reserve_gain` times a
+        # decaying peak (time constant `reserve_window`) of how far the agent lands from its own plan per step
+        self.reserve, self.reserve_gain = float(p["reserve"]), float(p["reserve_gain"])
+        self.decay = float(np.exp(-self.dt / max(float(p["reserve_window"]), 1e-12)))
+        self.deviation = np.zeros(context.n_agents)  # [m] the decaying peak per agent
+        self.planned_next = np.full((context.n_agents, 3), np.nan)  # [m] each agent's plan for the next step
         self.deadlock_time, self.deadlock_hold = float(p["deadlock_time"]), float(p["deadlock_hold"])
         self.close = 2 * (self.r_s + self.margin) + float(p["deadlock_band"])
         # the plans' motion over their first second (the sampled steps up to 1 s) tells a deadlock
@@ -134,11 +155,25 @@ class Separating:
     def rows(self, knowledge: Knowledge) -> OutputRows:
         plan = knowledge.prediction if knowledge.plan is None else knowledge.plan
         own = plan[:, :, self.steps - 1]
-        pairs, deadlocks = self._pair_rows(knowledge, own)
-        rows = OutputRows.concatenate([pairs, self._obstacle_rows(knowledge, own)])
+        radius = self.r_s + self._reserve(knowledge, plan)  # (A,) [m]
+        pairs, deadlocks = self._pair_rows(knowledge, own, radius)
+        rows = OutputRows.concatenate([pairs, self._obstacle_rows(knowledge, own, radius)])
         return OutputRows(rows.agent, rows.weights, rows.first, rows.last, rows.lower, rows.upper, deadlocks)
 
-    def _pair_rows(self, knowledge: Knowledge, own: np.ndarray) -> tuple[OutputRows, np.ndarray]:
+    def _reserve(self, knowledge: Knowledge, plan: np.ndarray) -> np.ndarray | float:
+        """(A,) the reserve [m] of each agent of `knowledge` (0.0 without one)."""
+        if self.reserve_gain == 0.0:
+            return self.reserve
+        agents = knowledge.agents
+        landed = knowledge.position - self.planned_next[agents]
+        deviation = np.sqrt(np.sum(landed * landed, axis=1))
+        seen = np.isfinite(deviation)
+        self.deviation[agents] = np.where(seen, np.maximum(np.where(seen, deviation, 0.0),
+                                                           self.decay * self.deviation[agents]), 0.0)
+        self.planned_next[agents] = plan[:, :, 0]
+        return self.reserve + self.reserve_gain * self.deviation[agents]
+
+    def _pair_rows(self, knowledge: Knowledge, own: np.ndarray, radius) -> tuple[OutputRows, np.ndarray]:
         """The planes of every (agent, sender) message within range, and the deadlocks detected."""
         inbox, agents, steps = knowledge.inbox, knowledge.agents, self.steps
         if inbox.prediction is None and len(inbox) == 0:  # nothing heard yet (a delaying channel)
@@ -150,12 +185,13 @@ class Separating:
         e = np.flatnonzero(near)
         receiver, sender = inbox.receiver[e], inbox.sender[e]
         i = agents[receiver]
-        mine, theirs = own[receiver], inbox.prediction[e][:, :, steps - 1]  # (E, 3, K)
+        mine, theirs = own[receiver], _aligned(inbox.prediction[e], inbox.stamp[e], knowledge.time, self.dt, steps)
         deadlocks = self._update_deadlocks(knowledge.agents, receiver, sender, distance[e], mine, theirs)
         gap = mine - theirs
         length = np.sqrt(np.sum(gap * gap, axis=1))  # (E, K)
         # on demand (Luis et al. 2020): only pairs whose plans come within the conflict distance
-        conflict = np.flatnonzero(length.min(axis=1) <= 2 * (self.r_s + self.margin) + self.conflict)
+        conflict = np.flatnonzero(length.min(axis=1) <= 2 * (self.r_s + self.margin) + self.conflict
+                                  + 2 * (np.broadcast_to(radius, (knowledge.size,))[receiver] - self.r_s))
         e, receiver, sender, i = e[conflict], receiver[conflict], sender[conflict], i[conflict]
         mine, theirs, gap, length = mine[conflict], theirs[conflict], gap[conflict], length[conflict]
         fallback = _fallback_direction(gap_now[e], i, sender)  # where the two plans meet
@@ -166,7 +202,8 @@ class Separating:
             normal[turned] = self._turn(normal[turned], length[turned])
         midpoint = 0.5 * (mine + theirs)
         along = 0.5 * np.sum(normal * gap, axis=1)  # n . (P_i - m)
-        bound = np.sum(normal * midpoint, axis=1) + _buffer(along, self.r_s, self.margin, self.floor)
+        mine_r = np.broadcast_to(radius, (knowledge.size,))[receiver][:, None]  # (E, 1) r_s + own reserve
+        bound = np.sum(normal * midpoint, axis=1) + _buffer(along, mine_r, self.margin, self.floor)
         E = len(e)
         weights = (normal * self.stiffness).transpose(0, 2, 1).reshape(E * K, 3)
         step = np.tile(steps, E)
@@ -204,7 +241,7 @@ class Separating:
         np.add.at(counted, rows[start & (i < j)], 1)
         return counted
 
-    def _obstacle_rows(self, knowledge: Knowledge, own: np.ndarray) -> OutputRows:
+    def _obstacle_rows(self, knowledge: Knowledge, own: np.ndarray, radius) -> OutputRows:
         """Tangent planes to every sphere whose surface is within range, at the point nearest the plan."""
         centers, radii = knowledge.obstacle_centers, knowledge.obstacle_radii
         if not len(radii):
@@ -214,18 +251,33 @@ class Separating:
         agent, obstacle = np.nonzero(clearance <= self.range)
         gap = own[agent] - centers[obstacle][:, :, None]  # (F, 3, K)
         length = np.sqrt(np.sum(gap * gap, axis=1))
+        reach = np.broadcast_to(radius, (knowledge.size,))[agent]  # (F,) r_s + reserve
         near = np.flatnonzero((length - radii[obstacle][:, None]).min(axis=1)
-                              <= self.r_s + self.margin + self.conflict)  # on demand, as for pairs
-        agent, obstacle, gap, length = agent[near], obstacle[near], gap[near], length[near]
+                              <= reach + self.margin + self.conflict)  # on demand, as for pairs
+        agent, obstacle, gap, length, reach = agent[near], obstacle[near], gap[near], length[near], reach[near]
         up = np.array([0.0, 0.0, 1.0])
         normal = np.where(length[:, None] > 0, gap / np.where(length > 0, length, 1.0)[:, None], up[None, :, None])
         surface = np.sum(normal * centers[obstacle][:, :, None], axis=1) + radii[obstacle][:, None]
-        bound = surface + _buffer(length - radii[obstacle][:, None], self.r_s, self.margin, self.floor)
+        bound = surface + _buffer(length - radii[obstacle][:, None], reach[:, None], self.margin, self.floor)
         F = len(agent)
         K = len(steps)
         step = np.tile(steps, F)
         return OutputRows(np.repeat(agent, K), (normal * self.stiffness).transpose(0, 2, 1).reshape(F * K, 3), step,
                           step, (bound * self.stiffness).reshape(-1), np.full(F * K, np.inf))
+
+
+def _aligned(plans: np.ndarray, stamps: np.ndarray, now: float, dt: float, steps: np.ndarray) -> np.ndarray:
+    """(E, 3, K) the received plans (E, 3, n_p) at the times now + k dt of the 1-based `steps` (K,).
+
+    A plan sent at `stamp` holds the positions at stamp + (q + 1) dt (q = 0 .. n_p - 1); one that is
+    a periods old (a delayed message, or the last one kept after losses) is read a steps further
+    on, and past its end at its last step (where the plan has settled).  Fresh messages (a = 0)
+    are read as they are."""
+    age = np.maximum(np.rint((now - stamps) / dt).astype(int), 0)  # (E,) whole control periods
+    if not age.any():
+        return plans[:, :, steps - 1]
+    index = np.minimum(steps[None, :] - 1 + age[:, None], plans.shape[2] - 1)  # (E, K)
+    return plans[np.arange(len(plans))[:, None], :, index].transpose(0, 2, 1)
 
 
 def _rotate_about_z(normal: np.ndarray, cos: np.ndarray, sin: np.ndarray) -> np.ndarray:
