@@ -73,9 +73,11 @@ def test_reuse_takes_unchanged_points_and_refuses_a_changed_one(tmp_path, capsys
     summary = json.loads((new / "summary.json").read_text())
     assert summary["runs"] == 8 and len(summary["reused"]["points"]) == 3
     records = [json.loads(line) for line in (new / "runs.jsonl").read_text().splitlines()]
-    before = {json.dumps({k: r[k] for k in ("seed", "metrics")}) for r in
-              (json.loads(line) for line in (old / "runs.jsonl").read_text().splitlines()) if r["labels"]["point"] != "3"}
-    assert before <= {json.dumps({k: r[k] for k in ("seed", "metrics")}) for r in records}
+    def runs(rs):
+        return {json.dumps({k: r[k] for k in ("seed", "metrics")}) for r in rs}
+
+    before = [json.loads(line) for line in (old / "runs.jsonl").read_text().splitlines()]
+    assert runs(r for r in before if r["labels"]["point"] != "3") <= runs(records)
     # a reused point whose first seed now flies differently
     monkeypatch.setattr(tool, "CHECKED", ("wall_time_s",))  # differs from run to run
     assert tool.main(["--out", str(tmp_path / "third"), "--reuse", str(old), *args]) == 2

@@ -84,7 +84,8 @@ from mjdmc.errors import ConfigError
 
 #: the rule's parameters (`[avoidance.params]`) and their defaults (docs/avoidance.md)
 DEFAULTS = {"steps": 0, "step_growth": 0.2, "margin": 0.1, "tightening": 0.001, "conflict": 2.0, "stiffness": 100.0,
-            "reserve": 0.1, "reserve_gain": 0.0, "reserve_window": 2.0, "deadlock_time": 2.0, "deadlock_speed": 0.2, "deadlock_band": 0.3, "deadlock_angle": 25.0,
+            "reserve": 0.1, "reserve_gain": 0.0, "reserve_window": 2.0,
+            "deadlock_time": 2.0, "deadlock_speed": 0.2, "deadlock_band": 0.3, "deadlock_angle": 25.0,
             "deadlock_hold": 8.0}
 
 

@@ -1,0 +1,57 @@
+"""The verified active-set guesses and the kernel's edges, case by case (mjdmc.control.optimization):
+written against what mutation testing found unguarded (docs/testing.md)."""
+
+import numpy as np
+
+from mjdmc.control.avoidance.thesis_cases import _first_conflict_bounds
+from mjdmc.control.optimization.active_set import verified_solution
+from mjdmc.control.optimization.kernel import solve_moves
+from mjdmc.control.optimization.problem import MoveBatch
+
+H = np.eye(2)[None]
+G = np.array([[-1.0, -1.0]])  # the unconstrained optimum of 1/2 |x|^2 + g x is (1, 1)
+
+
+def test_one_active_row_is_found_as_a_single_guess():
+    """x1 <= 0.5 with the optimum at (1, 1): one row active, the answer (0.5, 1), and the active set
+    returned is that row alone at its upper bound."""
+    C = np.array([[[1.0, 0.0], [0.0, 0.0]]])
+    x, solved, active = verified_solution(H, G, C, np.array([[-np.inf, -np.inf]]), np.array([[0.5, np.inf]]),
+                                          previous=[[]])
+    assert solved[0]
+    np.testing.assert_allclose(x[0], [0.5, 1.0], atol=1e-12)
+    assert active == [[(0, 1)]]
+
+
+def test_two_active_rows_are_found_as_a_pair_guess():
+    """x1 <= 0.5 and x2 <= 0.25: both rows active at the optimum (0.5, 0.25)."""
+    C = np.array([[[1.0, 0.0], [0.0, 1.0]]])
+    x, solved, active = verified_solution(H, G, C, np.full((1, 2), -np.inf), np.array([[0.5, 0.25]]), previous=[[]])
+    assert solved[0]
+    np.testing.assert_allclose(x[0], [0.5, 0.25], atol=1e-12)
+    assert sorted(active[0]) == [(0, 1), (1, 1)]
+
+
+def test_a_problem_no_guess_solves_has_no_active_set():
+    """Rows that cannot hold together (x1 <= 0 and x1 >= 1): unsolved, active set None."""
+    C = np.array([[[1.0, 0.0], [1.0, 0.0]]])
+    _, solved, active = verified_solution(H, G, C, np.array([[-np.inf, 1.0]]), np.array([[0.0, np.inf]]),
+                                          previous=[[]])
+    assert not solved[0] and active == [None]
+
+
+def test_an_empty_batch_has_no_moves():
+    batch = MoveBatch(np.zeros((0, 2, 2)), np.zeros((0, 2)), np.zeros((0, 2)), np.zeros((0, 2)))
+    solution = solve_moves(batch, [])
+    assert solution.moves.shape == (0, 2) and solution.status == []
+
+
+def test_the_side_variant_keeps_the_agent_on_its_side_of_the_other_body():
+    """rule = "side": beyond the other body along the axis (sigma_1 >= other) the prediction is floored at
+    the nearer of now and sigma_1; short of it, capped at the nearer of the two."""
+    distance = np.array([[5.0, 1.0, 1.0], [5.0, 1.0, 1.0]])
+    along = np.array([[4.0, 3.0, 2.5], [-4.0, -3.0, -2.5]])  # row 0 beyond the body at 0, row 1 short of it
+    rows, low, high = _first_conflict_bounds(distance, along, np.zeros(2), np.zeros(2, dtype=int), 2.0, True)
+    np.testing.assert_array_equal(rows, [0, 1])
+    np.testing.assert_array_equal(low, [3.0, -np.inf])  # min(sigma_1 = 3, now = 4)
+    np.testing.assert_array_equal(high, [np.inf, -3.0])  # max(sigma_1 = -3, now = -4)
