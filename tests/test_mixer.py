@@ -129,3 +129,13 @@ def test_w_matrix_round_trip():
     euler = rng.uniform(-0.4, 0.4, (5, 3))
     rates = rng.normal(size=(5, 3))
     np.testing.assert_allclose(euler_to_body(euler, body_rates_to_euler_rates(euler, rates)), rates, atol=1e-12)
+
+
+def test_a_clipped_mix_reports_the_forces_it_was_asked_for(quad):
+    """`requested` is the unclipped allocation: the wrench it gives back is the wrench asked for."""
+    mixer = Mixer(quad)
+    wrench = np.array([[100.0, 0.0, 0.0, 0.0], [40.0, 7.5, 0.0, 0.0]])
+    result = mixer.mix(wrench)
+    assert result.saturated.any()
+    np.testing.assert_allclose(mixer.wrench(result.requested), wrench, atol=1e-9)
+    np.testing.assert_array_equal(result.saturated, result.forces != result.requested)

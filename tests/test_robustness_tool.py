@@ -79,11 +79,19 @@ def test_reuse_takes_unchanged_points_and_refuses_a_changed_one(tmp_path, capsys
     before = [json.loads(line) for line in (old / "runs.jsonl").read_text().splitlines()]
     assert runs(r for r in before if r["labels"]["point"] != "3") <= runs(records)
     # a reused point whose first seed now flies differently
+    checked = tool.CHECKED
     monkeypatch.setattr(tool, "CHECKED", ("wall_time_s",))  # differs from run to run
     assert tool.main(["--out", str(tmp_path / "third"), "--reuse", str(old), *args]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "flies differently now" in err and "re-fly it" in err
     assert not (tmp_path / "third").exists()
+    # --refly flies a factor's points again whatever OLD holds
+    monkeypatch.setattr(tool, "CHECKED", checked)
+    flown.clear()
+    assert tool.main(["--out", str(tmp_path / "fifth"), "--reuse", str(old), "--refly", "failed", *args]) == 0
+    assert flown == [2, 2, 2, 2]
+    assert tool.main(["--out", str(tmp_path / "sixth"), "--refly", "failed", *args]) == 2
+    assert "--refly: expected --reuse" in capsys.readouterr().err
     # an OLD of other seeds is refused
     assert tool.main(["--out", str(tmp_path / "fourth"), "--reuse", str(old), *args[:1], "1-3", *args[2:]]) == 2
     assert "--reuse" in capsys.readouterr().err

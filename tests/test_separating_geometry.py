@@ -32,10 +32,10 @@ def test_plans_that_meet_fall_back_to_the_positions_and_then_to_opposite_x_by_in
     np.testing.assert_array_equal(normal[2], [-1.0, 0.0, 0.0])  # ... and -x for the higher: opposite halves
 
 
-def _rule(**params) -> Separating:
+def _rule(n: int = 2, **params) -> Separating:
     config = AvoidanceConfig("separating", safety_radius=0.75, params=params, neighbours="range", sensing_range=10.0)
-    config.validate(2)
-    return Separating(config, RuleContext(2, 30, 0.05, np.zeros((0, 3)), np.zeros(0)))
+    config.validate(n)
+    return Separating(config, RuleContext(n, 30, 0.05, np.zeros((0, 3)), np.zeros(0)))
 
 
 def test_the_turn_of_a_tilted_plane_keeps_both_plans_r_s_from_it():
@@ -63,3 +63,92 @@ def test_stiffness_must_be_at_least_one(stiffness, ok):
     else:
         with pytest.raises(ConfigError, match=r"avoidance.params.stiffness: expected a number >= 1"):
             config.validate(2)
+
+
+def _knowledge(positions, plans, time=0.0, centers=np.zeros((0, 3)), radii=np.zeros(0), sensing_range=10.0):
+    from mjdmc.control.avoidance import Knowledge
+    from mjdmc.control.multiagent.network import Broadcasts, Network
+
+    positions, plans = np.asarray(positions, float), np.asarray(plans, float)
+    n = len(positions)
+    sent = Broadcasts(positions, np.zeros(n), time, prediction=plans)
+    inbox = Network.deliver_within(np.arange(n), sent, sensing_range)
+    return Knowledge(np.arange(n), time, positions, np.zeros((n, 3)), plans, inbox, centers, radii, plans)
+
+
+def _still(points, n_p=30):
+    return np.array([np.tile(np.asarray(p, float)[:, None], n_p) for p in points])
+
+
+def test_sensing_range_is_a_distance_in_three_dimensions():
+    """An agent 9 m to the side and 5 m above (10.3 m) is out of the rule's 10 m range, whatever its plan
+    (the messages are delivered from farther, so that the rule's own test decides)."""
+    positions = np.array([[0.0, 0.0, 5.0], [9.0, 0.0, 10.0]])
+    plans = _still([[0.0, 0.0, 5.0], [1.0, 0.0, 5.0]])  # plans that would conflict
+    assert len(_rule().rows(_knowledge(positions, plans, sensing_range=100.0))) == 0
+    near = np.array([[0.0, 0.0, 5.0], [8.0, 0.0, 9.0]])  # 8.9 m: in range
+    assert len(_rule().rows(_knowledge(near, plans, sensing_range=100.0))) > 0
+
+
+def _defaults():
+    from mjdmc.control.avoidance.separating import DEFAULTS
+    return DEFAULTS
+
+
+def test_obstacles_are_sensed_by_their_distance_from_the_agent():
+    """An obstacle whose surface is beyond the sensing range gives no rows, even where the plan passes it."""
+    position = np.array([[6.0, 0.0, 6.0]])
+    centre, radius = np.array([[-6.0, 0.0, -6.0]]), np.array([1.0])  # 17 m away; |position + centre| = 0
+    plan = _still([[-6.0, 0.0, -4.0]])  # the plan runs into it
+    assert len(_rule().rows(_knowledge(position, plan, centers=centre, radii=radius))) == 0
+    assert len(_rule().rows(_knowledge(plan[:, :, 0], plan, centers=centre, radii=radius))) > 0
+
+
+def test_an_obstacle_gets_rows_once_the_plan_comes_within_r_s_plus_margin_plus_conflict():
+    """On demand: rows from clearance <= r_s + margin + conflict (+ the reserve) on; none beyond."""
+    rule_params = {"margin": 0.1, "conflict": 2.0}
+    if "reserve" in _defaults():
+        rule_params["reserve"] = 0.0
+    centre, radius = np.array([[0.0, 0.0, 5.0]]), np.array([1.0])
+    for clearance, expected in ((0.75 + 0.1 + 2.0 - 0.05, True), (0.75 + 0.1 + 2.0 + 0.05, False),
+                                (0.75 - 0.1 + 2.0 + 0.05, True)):
+        point = [1.0 + clearance, 0.0, 5.0]
+        plan = _still([point])
+        rows = _rule(**rule_params).rows(_knowledge(plan[:, :, 0], plan, centers=centre, radii=radius))
+        assert (len(rows) > 0) == expected, clearance
+
+
+def test_a_slowly_drifting_pair_is_still_deadlocked():
+    """Plans that creep (0.05 m/s, towards -x, below deadlock_speed) count as stuck: the motion is a
+    length, whatever its direction."""
+    rule = _rule(deadlock_time=0.5, deadlock_speed=0.2)
+    k = np.arange(1, 31)
+    drift = np.array([-0.05, 0.0, 0.0])[:, None] * k * 0.05
+    plans = np.array([np.array([0.0, 0.0, 5.0])[:, None] + drift, np.array([1.6, 0.0, 5.0])[:, None] + drift])
+    counted = sum(rule.rows(_knowledge(plans[:, :, 0], plans, time=0.05 * s)).deadlocks.sum() for s in range(15))
+    assert counted == 1
+
+
+def test_a_stuck_pair_is_told_apart_from_a_moving_one_in_the_same_call():
+    """Four agents: (0, 1) stuck head-on, (2, 3) passing each other fast far away: one deadlock, of pair (0, 1)."""
+    rule = _rule(4, deadlock_time=0.5)
+    k = np.arange(1, 31) * 0.05
+    plans = np.array([np.tile([[0.0], [0.0], [5.0]], 30), np.tile([[1.6], [0.0], [5.0]], 30),
+                      np.array([0.0, 30.0, 5.0])[:, None] + np.array([2.0, 0, 0])[:, None] * k,
+                      np.array([1.6, 30.0, 5.0])[:, None] + np.array([-2.0, 0, 0])[:, None] * k])
+    total = np.zeros(4, dtype=int)
+    for s in range(15):
+        total += rule.rows(_knowledge(plans[:, :, 0], plans, time=0.05 * s)).deadlocks
+    np.testing.assert_array_equal(total, [1, 0, 0, 0])
+
+
+def test_nothing_heard_yet_gives_no_pair_rows():
+    """Before a delaying channel delivers the first plans the inbox is empty and carries no predictions."""
+    import dataclasses
+
+    plans = _still([[0.0, 0.0, 5.0], [1.0, 0.0, 5.0]])
+    seen = _knowledge(plans[:, :, 0], plans)
+    empty = dataclasses.replace(seen.inbox, receiver=np.zeros(0, dtype=int), sender=np.zeros(0, dtype=int),
+                                position=np.zeros((0, 3)), yaw=np.zeros(0), stamp=np.zeros(0), prediction=None)
+    rows = _rule().rows(dataclasses.replace(seen, inbox=empty))
+    assert len(rows) == 0 and rows.deadlocks.tolist() == [0, 0]

@@ -17,9 +17,10 @@ OUT/runs.jsonl and OUT/runs.csv; OUT/summary.json holds the statistics of every 
 `--reuse OLD` (an earlier study's OUT, same seeds, duration and start jitter) takes the runs of
 every point whose factor, label and overrides are unchanged from OLD instead of flying them
 again, and flies the others: for a change that affects some points only (e.g. the separating
-rule's).  Each reused point's first seed is flown again, and the study stops with a one-line
-error if its metrics differ from OLD's (the code it ran has changed: re-fly it); the report
-lists the reused points and OLD's command.
+rule's: `--refly "separating"` flies every point whose factor starts with that again).  Each
+reused point's first seed is flown again, and the study stops with a one-line error if its
+metrics differ from OLD's (the code it ran has changed: re-fly it); the report lists the
+reused points and OLD's command.
 """
 
 from __future__ import annotations
@@ -250,9 +251,11 @@ def check_doc(doc: Path) -> None:
 CHECKED = ("min_pair_distance_m", "min_obstacle_clearance_m", "max_tilt_rad", "final_formation_error_m")
 
 
-def reusable(old: Path, points: list[Point], seeds: range, duration: float) -> tuple[dict[int, list[dict]], str]:
-    """{point index: OLD's records of that point} for the points unchanged from the study in `old`, and
-    OLD's command (one-line ConfigError if OLD is not a study of the same seeds, duration and jitter)."""
+def reusable(old: Path, points: list[Point], seeds: range, duration: float, refly: tuple[str, ...] = ()
+             ) -> tuple[dict[int, list[dict]], str]:
+    """{point index: OLD's records of that point} for the points unchanged from the study in `old` (and whose
+    factor starts with none of `refly`), and OLD's command (one-line ConfigError if OLD is not a study of
+    the same seeds, duration and jitter)."""
     try:
         summary = json.loads((old / "summary.json").read_text(encoding="utf-8"))
         records = [json.loads(line) for line in (old / "runs.jsonl").read_text(encoding="utf-8").splitlines()]
@@ -269,7 +272,8 @@ def reusable(old: Path, points: list[Point], seeds: range, duration: float) -> t
     for k, point in enumerate(points):
         j = by_key.get((point.factor, point.label, point.overrides))
         mine = [r for r in records if r["labels"].get("point") == str(j)]
-        if j is not None and not point.pending and sorted(r["seed"] for r in mine) == list(seeds):
+        if (j is not None and not point.pending and not point.factor.startswith(tuple(refly))
+                and sorted(r["seed"] for r in mine) == list(seeds)):
             found[k] = sorted(mine, key=lambda r: r["seed"])
     return found, summary.get("command", "")
 
@@ -291,11 +295,13 @@ def _check_reused(records: list[dict], reused: dict[int, list[dict]], points: li
 
 
 def run_study(out: Path, doc: Path | None, seeds: range, duration: float, backend: Backend, only: str | None,
-              command: str, quiet: bool, reuse: Path | None = None) -> int:
+              command: str, quiet: bool, reuse: Path | None = None, refly: tuple[str, ...] = ()) -> int:
     points = [p for p in grid() if only is None or p.factor == only]
     if not points:
         raise ConfigError(f"--only: expected one of {sorted({p.factor for p in grid()})}, got {only!r}")
-    reused, reused_command = reusable(reuse, points, seeds, duration) if reuse is not None else ({}, "")
+    if refly and reuse is None:
+        raise ConfigError("--refly: expected --reuse OLD (without it every point is flown)")
+    reused, reused_command = reusable(reuse, points, seeds, duration, refly) if reuse is not None else ({}, "")
     tasks: list[Task] = []
     for k, point in enumerate(points):
         if point.pending:
@@ -376,6 +382,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--only")
     parser.add_argument("--reuse", type=Path, metavar="OLD",
                         help="take the runs of the points unchanged from the study in OLD (module docstring)")
+    parser.add_argument("--refly", action="append", default=[], metavar="FACTOR",
+                        help="with --reuse: fly the points whose factor starts with FACTOR again (repeatable)")
     parser.add_argument("--quiet", action="store_true")
     parser.add_argument("--report-only", action="store_true",
                         help="rewrite --doc from OUT/summary.json (and OUT's figures) without flying")
@@ -395,7 +403,7 @@ def main(argv: list[str] | None = None) -> int:
     command = "tools/robustness.py " + " ".join(shlex.quote(a) for a in (argv if argv is not None else sys.argv[1:]))
     try:
         return run_study(args.out, args.doc, parse_seeds(args.seeds), args.duration, Backend(jobs=args.jobs),
-                         args.only, command, args.quiet, args.reuse)
+                         args.only, command, args.quiet, args.reuse, tuple(args.refly))
     except ConfigError as err:
         print(f"robustness: error: {err}", file=sys.stderr)
         return 2
