@@ -152,3 +152,35 @@ def test_nothing_heard_yet_gives_no_pair_rows():
                                 position=np.zeros((0, 3)), yaw=np.zeros(0), stamp=np.zeros(0), prediction=None)
     rows = _rule().rows(dataclasses.replace(seen, inbox=empty))
     assert len(rows) == 0 and rows.deadlocks.tolist() == [0, 0]
+
+
+def test_a_pair_still_stuck_after_its_turn_is_counted_again():
+    """deadlock_time 0.5 s, hold 1 s, stuck for 3 s: a deadlock at 0.5 s and another once the first turn
+    has ended (the clock restarts at each deadlock)."""
+    rule = _rule(deadlock_time=0.5, deadlock_hold=1.0)
+    plans = _still([[0.0, 0.0, 5.0], [1.6, 0.0, 5.0]])
+    counts = [rule.rows(_knowledge(plans[:, :, 0], plans, time=0.05 * s)).deadlocks[0] for s in range(60)]
+    assert sum(counts) >= 2 and counts.index(1) == 9
+
+
+def test_a_stuck_pair_beyond_the_deadlock_distance_is_not_a_deadlock():
+    """Two agents still 2.4 m apart: more than 2 (r_s + margin) + deadlock_band = 2.0 m, so not deadlocked."""
+    rule = _rule(deadlock_time=0.2)
+    plans = _still([[0.0, 0.0, 5.0], [2.4, 0.0, 5.0]])
+    assert sum(rule.rows(_knowledge(plans[:, :, 0], plans, time=0.05 * s)).deadlocks.sum() for s in range(20)) == 0
+
+
+def test_plans_that_meet_at_a_step_get_the_positions_normal_there():
+    """Where the two plans pass through the same point, that step's plane is the one of the fallback normal
+    (from the other's position to one's own), never NaN."""
+    k = np.arange(1, 31) * 0.05
+    mine = np.array([-1.0, 0.0, 5.0])[:, None] + np.array([2.0, 0, 0])[:, None] * k  # both at x = 0 at step 10
+    theirs = np.array([1.0, 0.0, 5.0])[:, None] + np.array([-2.0, 0, 0])[:, None] * k
+    plans = np.array([mine, theirs])
+    positions = np.array([[-1.0, 0.0, 5.0], [1.0, 0.0, 5.0]])
+    rows = _rule().rows(_knowledge(positions, plans))
+    assert len(rows) > 0 and np.all(np.isfinite(rows.weights)) and np.all(np.isfinite(rows.lower))
+    meet = (rows.agent == 0) & (rows.first == 10)  # step 10 is among the sampled steps
+    assert meet.sum() == 1
+    w = rows.weights[meet][0]
+    np.testing.assert_allclose(w / np.linalg.norm(w), [-1.0, 0.0, 0.0], atol=1e-12)

@@ -1,0 +1,50 @@
+"""Every validation message of the core modules in full, and the values at the edges of what they
+accept: a message is the user's only guide, so a test pins each (docs/testing.md, mutation testing)."""
+
+import numpy as np
+import pytest
+
+from mjdmc.control.avoidance import AvoidanceConfig
+from mjdmc.control.multiagent.consensus import validate_adjacency
+from mjdmc.errors import ConfigError
+
+
+@pytest.mark.parametrize("adjacency, n, message", [
+    ([[0, 1, 0], [1, 0]], 2, "topology.adjacency: expected a square matrix, got rows of different lengths"),
+    ([[0, 1, 0], [1, 0, 1]], 2, "topology.adjacency: expected a square matrix, got shape (2, 3)"),
+    ([[0, 1], [1, 0]], 3, "topology.adjacency: expected 3x3 for 3 agents, got 2x2"),
+    ([[0, 2], [1, 0]], 2, "topology.adjacency: expected entries 0 or 1"),
+    ([[1, 1], [1, 0]], 2, "topology.adjacency: self edges (diagonal entries) must be 0"),
+    ([[0, 1, 0, 0], [1, 0, 0, 0], [0, 0, 0, 1], [0, 0, 1, 0]], 4,
+     "topology.adjacency: the graph has no directed spanning tree, so consensus cannot be reached"),
+])
+def test_adjacency_errors_are_these_lines(adjacency, n, message):
+    with pytest.raises(ConfigError) as err:
+        validate_adjacency(adjacency, n)
+    assert str(err.value) == message
+
+
+def test_a_valid_adjacency_comes_back_as_floats():
+    a = validate_adjacency([[0, 1], [1, 0]], 2)
+    assert a.dtype == float and a.tolist() == [[0.0, 1.0], [1.0, 0.0]]
+
+
+@pytest.mark.parametrize("floor, ok", [(0.0, True), (0.5, True), (2.0, True), (-0.1, False)])
+def test_the_evasion_floor_accepts_every_height_from_the_ground_up(floor, ok):
+    config = AvoidanceConfig("case1", distance=5.0, evasion_floor=floor)
+    if ok:
+        config.validate(4)
+    else:
+        with pytest.raises(ConfigError, match=r"^avoidance.evasion_floor: expected a number >= 0, got -0.1$"):
+            config.validate(4)
+
+
+@pytest.mark.parametrize("steps, ok", [(0, True), (1, True), (40, True), (True, False), (-1, False), (2.5, False)])
+def test_the_separating_steps_are_a_whole_number_from_zero(steps, ok):
+    config = AvoidanceConfig("separating", params={"steps": steps})
+    if ok:
+        config.validate(2)
+    else:
+        with pytest.raises(ConfigError, match=r"^avoidance.params.steps: expected an integer >= 0 \(0: the whole "
+                                              r"horizon\), got "):
+            config.validate(2)
