@@ -184,3 +184,23 @@ def test_plans_that_meet_at_a_step_get_the_positions_normal_there():
     assert meet.sum() == 1
     w = rows.weights[meet][0]
     np.testing.assert_allclose(w / np.linalg.norm(w), [-1.0, 0.0, 0.0], atol=1e-12)
+
+
+def test_a_pair_that_moved_and_then_got_stuck_is_a_deadlock():
+    """The clock of a pair restarts at 0 while it moves and counts again once it is stuck."""
+    rule = _rule(deadlock_time=0.5)
+    k = np.arange(1, 31) * 0.05
+    moving = np.array([np.array([0.0, 0.0, 5.0])[:, None] + np.array([1.0, 0, 0])[:, None] * k,
+                       np.array([4.0, 0.0, 5.0])[:, None] + np.array([-1.0, 0, 0])[:, None] * k])
+    stuck = _still([[0.0, 0.0, 5.0], [1.6, 0.0, 5.0]])
+    counts = [rule.rows(_knowledge(moving[:, :, 0], moving, time=0.05 * s)).deadlocks[0] for s in range(5)]
+    counts += [rule.rows(_knowledge(stuck[:, :, 0], stuck, time=0.05 * s)).deadlocks[0] for s in range(5, 25)]
+    assert sum(counts[:5]) == 0 and sum(counts) == 1
+
+
+def test_sensing_range_counts_every_axis():
+    """9.5 m to the side along y and 3.5 m up (10.1 m): out of a 10 m range; along x the same."""
+    plans = _still([[0.0, 0.0, 5.0], [1.0, 0.0, 5.0]])
+    for gap in ([0.0, 9.5, 3.5], [9.5, 0.0, 3.5], [3.5, 9.5, 0.0]):
+        positions = np.array([[0.0, 0.0, 5.0], np.add([0.0, 0.0, 5.0], gap)])
+        assert len(_rule().rows(_knowledge(positions, plans, sensing_range=100.0))) == 0, gap
