@@ -58,7 +58,7 @@ mutate: $(STAMP)
 	$(BIN)/mutmut export-cicd-stats && cat mutants/mutmut-cicd-stats.json
 	$(BIN)/mutmut results
 
-# the mutation score from a seeded random sample of 400 mutants (tools/mutate_sample.py; docs/testing.md)
+# the mutation score from a seeded random sample of 600 mutants (tools/mutate_sample.py; docs/testing.md)
 mutate-sample: $(STAMP)
 	$(BIN)/python -m pip install --quiet -e '.[test,mutate]'
 	test -d mutants || nice -n 15 $(BIN)/mutmut run --max-children 1 nomatch || true

@@ -48,7 +48,10 @@ in one line (`ConfigError`).  Schema (defaults are Table 6.1's):
                   (planning margin over r_s), tightening = 0.001 [m per step] (the floor r_s +
                   min(margin / 2, tightening (k - 1))), stiffness = 100 (>= 1, the first steps' row
                   scale), conflict = 2.0 [m] (rows for pairs whose plans come within 2 (r_s +
-                  margin) + conflict), deadlock_time = 2.0 [s], deadlock_speed = 0.2 [m/s],
+                  margin) + conflict), reserve = 0.1 [m] (added to r_s in the agent's own half of
+                  each plane: room for landing off its plan), reserve_gain = 0.0 (adds this times a
+                  decaying peak of how far the agent lands from its plan), reserve_window = 2.0 [s]
+                  (that peak's time constant), deadlock_time = 2.0 [s], deadlock_speed = 0.2 [m/s],
                   deadlock_band = 0.3 [m], deadlock_angle = 25.0 [deg], deadlock_hold = 8.0 [s]
                   (mjdmc.control.avoidance.separating, docs/avoidance.md)
     [[agents]]    start = [x, y, z, psi]      (at least one)

@@ -1,7 +1,7 @@
 """Mutation score of the core modules from a seeded random sample of mutmut's mutants.
 
-    .venv/bin/python tools/mutate_sample.py run [--size 400] [--seed 16] [--chunk 20]
-    .venv/bin/python tools/mutate_sample.py report [--size 400] [--seed 16]
+    .venv/bin/python tools/mutate_sample.py run [--size 600] [--seed 16] [--chunk 20]
+    .venv/bin/python tools/mutate_sample.py report [--size 600] [--seed 16]
 
 `make mutate` generates every mutant of the modules in `[tool.mutmut]` (pyproject.toml) and
 tests them all, one process at a time: for the ~2800 mutants of the core that takes longer than
@@ -115,7 +115,7 @@ def report(size: int, seed: int) -> None:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("command", choices=("run", "report"))
-    parser.add_argument("--size", type=int, default=400)
+    parser.add_argument("--size", type=int, default=600)
     parser.add_argument("--seed", type=int, default=16)
     parser.add_argument("--chunk", type=int, default=20)
     args = parser.parse_args()
