@@ -55,3 +55,61 @@ def test_the_side_variant_keeps_the_agent_on_its_side_of_the_other_body():
     np.testing.assert_array_equal(rows, [0, 1])
     np.testing.assert_array_equal(low, [3.0, -np.inf])  # min(sigma_1 = 3, now = 4)
     np.testing.assert_array_equal(high, [np.inf, -3.0])  # max(sigma_1 = -3, now = -4)
+
+
+class _FailingQp:
+    """A QP backend that never finds a solution (ProxSuite's None)."""
+
+    def solve(self, *args, **kwargs):
+        return None
+
+
+class _FailingSlot:
+    qp = _FailingQp()
+
+    def least_relaxation(self, C, low, high, lower, upper):  # pragma: no cover - not reached here
+        raise AssertionError("no relaxation expected")
+
+
+def _batch(rows=None):
+    from mjdmc.control.optimization.problem import Rows
+
+    batch = MoveBatch(np.eye(2)[None] * 2.0, np.array([[-1.0, 1.0]]), np.full((1, 2), -0.5), np.full((1, 2), 0.5))
+    if rows is None:
+        return batch
+    C, low, high = rows
+    return MoveBatch(batch.hessian, batch.linear, batch.lower, batch.upper, Rows(C, low, high))
+
+
+def test_hard_mode_keeps_the_feasible_zero_move_when_the_qp_fails_and_says_so():
+    """Box as hard bounds, rows that du = 0 satisfies, a QP backend that fails: the move is the clipped
+    zero move (the phase-1 point) and the problem is marked "inexact", not "optimal"."""
+    from mjdmc.control.optimization.kernel import KernelSettings
+
+    rows = (np.array([[[1.0, 0.0]]]), np.array([[-1.0]]), np.array([[1.0]]))
+    out = solve_moves(_batch(rows), [_FailingSlot()], KernelSettings(mode="hard"))
+    np.testing.assert_array_equal(out.moves, [[0.0, 0.0]])
+    assert out.status == ["inexact"] and out.qp_calls.tolist() == [1]
+
+
+def test_hard_mode_without_rows_and_a_failing_qp_is_a_one_line_simulation_error():
+    import pytest
+
+    from mjdmc.control.optimization.kernel import KernelSettings
+    from mjdmc.errors import SimulationError
+
+    with pytest.raises(SimulationError) as err:
+        solve_moves(_batch(), [_FailingSlot()], KernelSettings(mode="hard"))
+    assert str(err.value) == "QP solver failed on a box-constrained move problem"
+
+
+def test_plain_mode_with_rows_and_a_failing_qp_is_a_one_line_simulation_error():
+    import pytest
+
+    from mjdmc.control.optimization.kernel import KernelSettings
+    from mjdmc.errors import SimulationError
+
+    rows = (np.array([[[1.0, 0.0]]]), np.array([[-1.0]]), np.array([[1.0]]))
+    with pytest.raises(SimulationError) as err:
+        solve_moves(_batch(rows), [_FailingSlot()], KernelSettings(barrier_weight=0.0))
+    assert str(err.value) == "QP solver failed on an unbounded problem with output constraints"
