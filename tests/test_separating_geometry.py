@@ -5,9 +5,10 @@ mutation testing found unguarded (docs/testing.md)."""
 import numpy as np
 import pytest
 
+from test_separating import knowledge, make_rule  # the rule and what agents know, as its own tests build them
+
 from mjdmc.control.avoidance import AvoidanceConfig
-from mjdmc.control.avoidance.separating import _fallback_direction, _rotate_about_z, Separating
-from mjdmc.control.avoidance.rules import RuleContext
+from mjdmc.control.avoidance.separating import Separating, _fallback_direction, _rotate_about_z
 from mjdmc.errors import ConfigError
 
 
@@ -33,9 +34,7 @@ def test_plans_that_meet_fall_back_to_the_positions_and_then_to_opposite_x_by_in
 
 
 def _rule(n: int = 2, **params) -> Separating:
-    config = AvoidanceConfig("separating", safety_radius=0.75, params=params, neighbours="range", sensing_range=10.0)
-    config.validate(n)
-    return Separating(config, RuleContext(n, 30, 0.05, np.zeros((0, 3)), np.zeros(0)))
+    return make_rule(n, params)
 
 
 def test_the_turn_of_a_tilted_plane_keeps_both_plans_r_s_from_it():
@@ -65,17 +64,6 @@ def test_stiffness_must_be_at_least_one(stiffness, ok):
             config.validate(2)
 
 
-def _knowledge(positions, plans, time=0.0, centers=np.zeros((0, 3)), radii=np.zeros(0), sensing_range=10.0):
-    from mjdmc.control.avoidance import Knowledge
-    from mjdmc.control.multiagent.network import Broadcasts, Network
-
-    positions, plans = np.asarray(positions, float), np.asarray(plans, float)
-    n = len(positions)
-    sent = Broadcasts(positions, np.zeros(n), time, prediction=plans)
-    inbox = Network.deliver_within(np.arange(n), sent, sensing_range)
-    return Knowledge(np.arange(n), time, positions, np.zeros((n, 3)), plans, inbox, centers, radii, plans)
-
-
 def _still(points, n_p=30):
     return np.array([np.tile(np.asarray(p, float)[:, None], n_p) for p in points])
 
@@ -85,14 +73,9 @@ def test_sensing_range_is_a_distance_in_three_dimensions():
     (the messages are delivered from farther, so that the rule's own test decides)."""
     positions = np.array([[0.0, 0.0, 5.0], [9.0, 0.0, 10.0]])
     plans = _still([[0.0, 0.0, 5.0], [1.0, 0.0, 5.0]])  # plans that would conflict
-    assert len(_rule().rows(_knowledge(positions, plans, sensing_range=100.0))) == 0
+    assert len(_rule().rows(knowledge(positions, plans, sensing_range=100.0))) == 0
     near = np.array([[0.0, 0.0, 5.0], [8.0, 0.0, 9.0]])  # 8.9 m: in range
-    assert len(_rule().rows(_knowledge(near, plans, sensing_range=100.0))) > 0
-
-
-def _defaults():
-    from mjdmc.control.avoidance.separating import DEFAULTS
-    return DEFAULTS
+    assert len(_rule().rows(knowledge(near, plans, sensing_range=100.0))) > 0
 
 
 def test_obstacles_are_sensed_by_their_distance_from_the_agent():
@@ -100,21 +83,19 @@ def test_obstacles_are_sensed_by_their_distance_from_the_agent():
     position = np.array([[6.0, 0.0, 6.0]])
     centre, radius = np.array([[-6.0, 0.0, -6.0]]), np.array([1.0])  # 17 m away; |position + centre| = 0
     plan = _still([[-6.0, 0.0, -4.0]])  # the plan runs into it
-    assert len(_rule().rows(_knowledge(position, plan, centers=centre, radii=radius))) == 0
-    assert len(_rule().rows(_knowledge(plan[:, :, 0], plan, centers=centre, radii=radius))) > 0
+    assert len(_rule().rows(knowledge(position, plan, centers=centre, radii=radius))) == 0
+    assert len(_rule().rows(knowledge(plan[:, :, 0], plan, centers=centre, radii=radius))) > 0
 
 
 def test_an_obstacle_gets_rows_once_the_plan_comes_within_r_s_plus_margin_plus_conflict():
     """On demand: rows from clearance <= r_s + margin + conflict (+ the reserve) on; none beyond."""
-    rule_params = {"margin": 0.1, "conflict": 2.0}
-    if "reserve" in _defaults():
-        rule_params["reserve"] = 0.0
+    rule_params = {"margin": 0.1, "conflict": 2.0}  # and no reserve (make_rule's default)
     centre, radius = np.array([[0.0, 0.0, 5.0]]), np.array([1.0])
     for clearance, expected in ((0.75 + 0.1 + 2.0 - 0.05, True), (0.75 + 0.1 + 2.0 + 0.05, False),
                                 (0.75 - 0.1 + 2.0 + 0.05, True)):
         point = [1.0 + clearance, 0.0, 5.0]
         plan = _still([point])
-        rows = _rule(**rule_params).rows(_knowledge(plan[:, :, 0], plan, centers=centre, radii=radius))
+        rows = _rule(**rule_params).rows(knowledge(plan[:, :, 0], plan, centers=centre, radii=radius))
         assert (len(rows) > 0) == expected, clearance
 
 
@@ -125,7 +106,7 @@ def test_a_slowly_drifting_pair_is_still_deadlocked():
     k = np.arange(1, 31)
     drift = np.array([-0.05, 0.0, 0.0])[:, None] * k * 0.05
     plans = np.array([np.array([0.0, 0.0, 5.0])[:, None] + drift, np.array([1.6, 0.0, 5.0])[:, None] + drift])
-    counted = sum(rule.rows(_knowledge(plans[:, :, 0], plans, time=0.05 * s)).deadlocks.sum() for s in range(15))
+    counted = sum(rule.rows(knowledge(plans[:, :, 0], plans, time=0.05 * s)).deadlocks.sum() for s in range(15))
     assert counted == 1
 
 
@@ -138,7 +119,7 @@ def test_a_stuck_pair_is_told_apart_from_a_moving_one_in_the_same_call():
                       np.array([1.6, 30.0, 5.0])[:, None] + np.array([-2.0, 0, 0])[:, None] * k])
     total = np.zeros(4, dtype=int)
     for s in range(15):
-        total += rule.rows(_knowledge(plans[:, :, 0], plans, time=0.05 * s)).deadlocks
+        total += rule.rows(knowledge(plans[:, :, 0], plans, time=0.05 * s)).deadlocks
     np.testing.assert_array_equal(total, [1, 0, 0, 0])
 
 
@@ -147,7 +128,7 @@ def test_nothing_heard_yet_gives_no_pair_rows():
     import dataclasses
 
     plans = _still([[0.0, 0.0, 5.0], [1.0, 0.0, 5.0]])
-    seen = _knowledge(plans[:, :, 0], plans)
+    seen = knowledge(plans[:, :, 0], plans)
     empty = dataclasses.replace(seen.inbox, receiver=np.zeros(0, dtype=int), sender=np.zeros(0, dtype=int),
                                 position=np.zeros((0, 3)), yaw=np.zeros(0), stamp=np.zeros(0), prediction=None)
     rows = _rule().rows(dataclasses.replace(seen, inbox=empty))
@@ -159,7 +140,7 @@ def test_a_pair_still_stuck_after_its_turn_is_counted_again():
     has ended (the clock restarts at each deadlock)."""
     rule = _rule(deadlock_time=0.5, deadlock_hold=1.0)
     plans = _still([[0.0, 0.0, 5.0], [1.6, 0.0, 5.0]])
-    counts = [rule.rows(_knowledge(plans[:, :, 0], plans, time=0.05 * s)).deadlocks[0] for s in range(60)]
+    counts = [rule.rows(knowledge(plans[:, :, 0], plans, time=0.05 * s)).deadlocks[0] for s in range(60)]
     assert sum(counts) >= 2 and counts.index(1) == 9
 
 
@@ -167,7 +148,7 @@ def test_a_stuck_pair_beyond_the_deadlock_distance_is_not_a_deadlock():
     """Two agents still 2.4 m apart: more than 2 (r_s + margin) + deadlock_band = 2.0 m, so not deadlocked."""
     rule = _rule(deadlock_time=0.2)
     plans = _still([[0.0, 0.0, 5.0], [2.4, 0.0, 5.0]])
-    assert sum(rule.rows(_knowledge(plans[:, :, 0], plans, time=0.05 * s)).deadlocks.sum() for s in range(20)) == 0
+    assert sum(rule.rows(knowledge(plans[:, :, 0], plans, time=0.05 * s)).deadlocks.sum() for s in range(20)) == 0
 
 
 def test_plans_that_meet_at_a_step_get_the_positions_normal_there():
@@ -178,7 +159,7 @@ def test_plans_that_meet_at_a_step_get_the_positions_normal_there():
     theirs = np.array([1.0, 0.0, 5.0])[:, None] + np.array([-2.0, 0, 0])[:, None] * k
     plans = np.array([mine, theirs])
     positions = np.array([[-1.0, 0.0, 5.0], [1.0, 0.0, 5.0]])
-    rows = _rule().rows(_knowledge(positions, plans))
+    rows = _rule().rows(knowledge(positions, plans))
     assert len(rows) > 0 and np.all(np.isfinite(rows.weights)) and np.all(np.isfinite(rows.lower))
     meet = (rows.agent == 0) & (rows.first == 10)  # step 10 is among the sampled steps
     assert meet.sum() == 1
@@ -193,8 +174,8 @@ def test_a_pair_that_moved_and_then_got_stuck_is_a_deadlock():
     moving = np.array([np.array([0.0, 0.0, 5.0])[:, None] + np.array([1.0, 0, 0])[:, None] * k,
                        np.array([4.0, 0.0, 5.0])[:, None] + np.array([-1.0, 0, 0])[:, None] * k])
     stuck = _still([[0.0, 0.0, 5.0], [1.6, 0.0, 5.0]])
-    counts = [rule.rows(_knowledge(moving[:, :, 0], moving, time=0.05 * s)).deadlocks[0] for s in range(5)]
-    counts += [rule.rows(_knowledge(stuck[:, :, 0], stuck, time=0.05 * s)).deadlocks[0] for s in range(5, 25)]
+    counts = [rule.rows(knowledge(moving[:, :, 0], moving, time=0.05 * s)).deadlocks[0] for s in range(5)]
+    counts += [rule.rows(knowledge(stuck[:, :, 0], stuck, time=0.05 * s)).deadlocks[0] for s in range(5, 25)]
     assert sum(counts[:5]) == 0 and sum(counts) == 1
 
 
@@ -203,4 +184,4 @@ def test_sensing_range_counts_every_axis():
     plans = _still([[0.0, 0.0, 5.0], [1.0, 0.0, 5.0]])
     for gap in ([0.0, 9.5, 3.5], [9.5, 0.0, 3.5], [3.5, 9.5, 0.0]):
         positions = np.array([[0.0, 0.0, 5.0], np.add([0.0, 0.0, 5.0], gap)])
-        assert len(_rule().rows(_knowledge(positions, plans, sensing_range=100.0))) == 0, gap
+        assert len(_rule().rows(knowledge(positions, plans, sensing_range=100.0))) == 0, gap

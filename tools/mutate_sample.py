@@ -22,11 +22,12 @@ counted.  Run from the checkout's root after `make mutate` has installed the `mu
 from __future__ import annotations
 
 import argparse
-import math
 import random
 import subprocess
 import sys
 from collections import Counter, defaultdict
+
+from mjdmc.apps.campaign import wilson_interval
 
 MUTMUT = [sys.executable, "-m", "mutmut"]
 KILLED = {"killed", "timeout"}
@@ -54,18 +55,7 @@ def sample(names: list[str], size: int, seed: int) -> list[str]:
 
 def module_of(name: str) -> str:
     """mjdmc.control.avoidance.thesis_cases.xǁCase3ǁrows__mutmut_24 -> control/avoidance/thesis_cases.py"""
-    parts = name.split(".")
-    module = [p for p in parts[:-1]]
-    return "/".join(module[1:]) + ".py"
-
-
-def wilson(k: int, n: int, z: float = 1.96) -> tuple[float, float]:
-    if n == 0:
-        return (0.0, 1.0)
-    p = k / n
-    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
-    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
-    return (max(0.0, centre - half), min(1.0, centre + half))
+    return "/".join(name.split(".")[1:-1]) + ".py"
 
 
 def run(size: int, seed: int, chunk: int) -> None:
@@ -95,12 +85,12 @@ def report(size: int, seed: int) -> None:
         total.update(c)
         killed, against = sum(c[s] for s in KILLED), sum(c[s] for s in AGAINST)
         tested = killed + against
-        low, high = wilson(killed, tested)
+        low, high = wilson_interval(killed, tested) if tested else (0.0, 1.0)
         rate = f"{killed / tested:.0%} [{low:.0%}, {high:.0%}]" if tested else "–"
         print(f"| `{module}` | {population[module]} | {sum(c.values())} | {killed} | {c['survived']} | "
               f"{c['no tests']} | {c['not checked']} | {rate} |")
     killed, against = sum(total[s] for s in KILLED), sum(total[s] for s in AGAINST)
-    low, high = wilson(killed, killed + against)
+    low, high = wilson_interval(killed, killed + against) if killed + against else (0.0, 1.0)
     print(f"| **all** | {len(status)} | {len(chosen)} | {killed} | {total['survived']} | {total['no tests']} | "
           f"{total['not checked']} | **{killed / max(1, killed + against):.1%} [{low:.1%}, {high:.1%}]** |")
     other = {s: n for s, n in total.items() if s not in KILLED | AGAINST | {"not checked"}}

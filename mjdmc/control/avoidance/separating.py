@@ -156,25 +156,23 @@ class Separating:
     def rows(self, knowledge: Knowledge) -> OutputRows:
         plan = knowledge.prediction if knowledge.plan is None else knowledge.plan
         own = plan[:, :, self.steps - 1]
-        radius = self.r_s + self._reserve(knowledge, plan)  # (A,) [m]
+        radius = self.r_s + self._reserve(knowledge, plan)  # (A,) [m] r_s + each agent's reserve
         pairs, deadlocks = self._pair_rows(knowledge, own, radius)
         rows = OutputRows.concatenate([pairs, self._obstacle_rows(knowledge, own, radius)])
         return OutputRows(rows.agent, rows.weights, rows.first, rows.last, rows.lower, rows.upper, deadlocks)
 
-    def _reserve(self, knowledge: Knowledge, plan: np.ndarray) -> np.ndarray | float:
-        """(A,) the reserve [m] of each agent of `knowledge` (0.0 without one)."""
+    def _reserve(self, knowledge: Knowledge, plan: np.ndarray) -> np.ndarray:
+        """(A,) the reserve [m] of each agent of `knowledge`."""
         if self.reserve_gain == 0.0:
-            return self.reserve
+            return np.full(knowledge.size, self.reserve)
         agents = knowledge.agents
-        landed = knowledge.position - self.planned_next[agents]
-        deviation = np.sqrt(np.sum(landed * landed, axis=1))
-        seen = np.isfinite(deviation)
-        self.deviation[agents] = np.where(seen, np.maximum(np.where(seen, deviation, 0.0),
-                                                           self.decay * self.deviation[agents]), 0.0)
+        landed = knowledge.position - self.planned_next[agents]  # NaN before an agent's first plan
+        deviation = np.nan_to_num(np.sqrt(np.sum(landed * landed, axis=1)), nan=0.0)
+        self.deviation[agents] = np.maximum(deviation, self.decay * self.deviation[agents])
         self.planned_next[agents] = plan[:, :, 0]
         return self.reserve + self.reserve_gain * self.deviation[agents]
 
-    def _pair_rows(self, knowledge: Knowledge, own: np.ndarray, radius) -> tuple[OutputRows, np.ndarray]:
+    def _pair_rows(self, knowledge: Knowledge, own: np.ndarray, radius: np.ndarray) -> tuple[OutputRows, np.ndarray]:
         """The planes of every (agent, sender) message within range, and the deadlocks detected."""
         inbox, agents, steps = knowledge.inbox, knowledge.agents, self.steps
         if inbox.prediction is None and len(inbox) == 0:  # nothing heard yet (a delaying channel)
@@ -192,7 +190,7 @@ class Separating:
         length = np.sqrt(np.sum(gap * gap, axis=1))  # (E, K)
         # on demand (Luis et al. 2020): only pairs whose plans come within the conflict distance
         conflict = np.flatnonzero(length.min(axis=1) <= 2 * (self.r_s + self.margin) + self.conflict
-                                  + 2 * (np.broadcast_to(radius, (knowledge.size,))[receiver] - self.r_s))
+                                  + 2 * (radius[receiver] - self.r_s))  # (the reserves; this rounding flew the docs)
         e, receiver, sender, i = e[conflict], receiver[conflict], sender[conflict], i[conflict]
         mine, theirs, gap, length = mine[conflict], theirs[conflict], gap[conflict], length[conflict]
         fallback = _fallback_direction(gap_now[e], i, sender)  # where the two plans meet
@@ -203,8 +201,7 @@ class Separating:
             normal[turned] = self._turn(normal[turned], length[turned])
         midpoint = 0.5 * (mine + theirs)
         along = 0.5 * np.sum(normal * gap, axis=1)  # n . (P_i - m)
-        mine_r = np.broadcast_to(radius, (knowledge.size,))[receiver][:, None]  # (E, 1) r_s + own reserve
-        bound = np.sum(normal * midpoint, axis=1) + _buffer(along, mine_r, self.margin, self.floor)
+        bound = np.sum(normal * midpoint, axis=1) + _buffer(along, radius[receiver][:, None], self.margin, self.floor)
         E = len(e)
         weights = (normal * self.stiffness).transpose(0, 2, 1).reshape(E * K, 3)
         step = np.tile(steps, E)
@@ -242,7 +239,7 @@ class Separating:
         np.add.at(counted, rows[start & (i < j)], 1)
         return counted
 
-    def _obstacle_rows(self, knowledge: Knowledge, own: np.ndarray, radius) -> OutputRows:
+    def _obstacle_rows(self, knowledge: Knowledge, own: np.ndarray, radius: np.ndarray) -> OutputRows:
         """Tangent planes to every sphere whose surface is within range, at the point nearest the plan."""
         centers, radii = knowledge.obstacle_centers, knowledge.obstacle_radii
         if not len(radii):
@@ -252,7 +249,7 @@ class Separating:
         agent, obstacle = np.nonzero(clearance <= self.range)
         gap = own[agent] - centers[obstacle][:, :, None]  # (F, 3, K)
         length = np.sqrt(np.sum(gap * gap, axis=1))
-        reach = np.broadcast_to(radius, (knowledge.size,))[agent]  # (F,) r_s + reserve
+        reach = radius[agent]  # (F,) r_s + the agent's reserve
         near = np.flatnonzero((length - radii[obstacle][:, None]).min(axis=1)
                               <= reach + self.margin + self.conflict)  # on demand, as for pairs
         agent, obstacle, gap, length, reach = agent[near], obstacle[near], gap[near], length[near], reach[near]
