@@ -357,6 +357,26 @@ def test_an_interrupted_campaign_keeps_its_finished_runs(tmp_path, start, signum
     assert _no_process_left(proc), "a worker outlived the campaign"
 
 
+def test_a_sigterm_between_a_runs_line_and_its_record_keeps_the_run(tmp_path, monkeypatch, capsys):
+    """The signal arrives while the first finished run's line is being synced (the pool's manager thread is
+    alive, so a masked main thread does not keep it out): the run is kept, not lost with the stage."""
+    real, calls = os.fsync, []
+
+    def synced_then_killed(fd):
+        real(fd)
+        calls.append(fd)
+        if len(calls) == 1:
+            os.kill(os.getpid(), signal.SIGTERM)
+            time.sleep(0.5)  # the handler runs before this returns, unless it is held
+
+    monkeypatch.setattr(os, "fsync", synced_then_killed)
+    out = tmp_path / "o"
+    assert main(["campaign", CASE2, "--seeds", "1-3", "--duration", "0.5", "--jobs", "1", "--out", str(out),
+                 "--quiet"]) == 143
+    assert capsys.readouterr().err.startswith("mjdmc: interrupted by SIGTERM; kept 1 finished run of 3 in ")
+    assert [int(r["seed"]) for r in _rows(out)] == [1] and _summary(out)["stopped_by"] == "SIGTERM"
+
+
 def test_a_campaign_interrupted_before_any_run_finished_leaves_the_earlier_folder(tmp_path, start):
     earlier = tmp_path / "o"
     earlier.mkdir()

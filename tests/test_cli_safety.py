@@ -7,6 +7,7 @@ import shutil
 import signal
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -17,7 +18,7 @@ import mjdmc.apps.run_files
 import mjdmc.run
 from mjdmc.apps.cli import main
 from mjdmc.errors import ConfigError, MjdmcError
-from mjdmc.apps.output import MARKER
+from mjdmc.apps.output import MARKER, signal_pending, signals_deferred
 from mjdmc.run import load_scenario, simulate
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -242,6 +243,53 @@ def test_sigterm_while_outputs_are_written_removes_them(user, monkeypatch, capsy
     assert capsys.readouterr().err == "mjdmc: interrupted by SIGTERM; partial outputs removed\n"
     assert snapshot(user) == before
     assert signal.getsignal(signal.SIGTERM) == signal.SIG_DFL  # the handlers are restored
+
+
+class _Held(Exception):
+    pass
+
+
+def _raise_held(signum, frame):
+    raise _Held(signal.Signals(signum).name)
+
+
+@pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGINT], ids=["SIGTERM", "SIGINT"])
+def test_a_deferred_signal_waits_for_the_block_while_another_thread_lives(signum):
+    """A process pool's manager thread (or tqdm's monitor) is alive during a campaign: the kernel may hand it a
+    signal the main thread masks, and Python then runs the handler in the main thread at once.  The CI run
+    that lost a campaign's one finished run to a SIGTERM between its line and its record was this."""
+    stop = threading.Event()
+    other = threading.Thread(target=stop.wait, daemon=True)
+    other.start()
+    previous = signal.signal(signum, _raise_held)
+    done = []
+    try:
+        with pytest.raises(_Held, match=signal.Signals(signum).name):
+            with signals_deferred():
+                with signals_deferred():  # nested: the outer block still holds it
+                    os.kill(os.getpid(), signum)
+                    time.sleep(0.2)  # the handler would run here
+                    assert signal_pending()
+                done.append("inner")
+                assert signal_pending()
+                done.append("outer")
+        assert done == ["inner", "outer"] and not signal_pending()
+        assert signal.getsignal(signum) is _raise_held  # the handler of before is back
+    finally:
+        signal.signal(signum, previous)
+        stop.set()
+
+
+def test_an_ignored_signal_stays_ignored_in_a_deferred_block():
+    previous = signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    try:
+        with signals_deferred():
+            os.kill(os.getpid(), signal.SIGTERM)
+            time.sleep(0.1)
+            assert not signal_pending()
+        assert signal.getsignal(signal.SIGTERM) == signal.SIG_IGN
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 # 7-10, 12, 13: one line naming the key, exit 2, before simulating

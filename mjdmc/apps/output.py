@@ -20,6 +20,7 @@ import os
 import shutil
 import signal
 import tempfile
+import threading
 from collections.abc import Iterable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -89,26 +90,50 @@ def _remove_empty(folders: list[Path]) -> None:
             return
 
 
+_STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+_held: list[list[int]] = []  # per open `signals_deferred` block: the signals it caught, in order
+
+
 @contextmanager
 def signals_deferred() -> Iterator[None]:
-    """SIGINT and SIGTERM wait until the block is done (a rename pair is never cut in two)."""
-    try:
-        old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
-    except (AttributeError, OSError):  # not POSIX
+    """SIGINT and SIGTERM wait until the block is done (a rename pair is never cut in two).
+
+    Inside the block the two signals are caught by a handler that only notes
+    them; on leaving, the handlers of before are put back and each noted
+    signal is raised again, so it reaches them then.  (Blocking the signals
+    with `pthread_sigmask` would not do: it masks the calling thread only, and
+    a process with another thread alive (a process pool's manager, tqdm's
+    monitor) has the signal delivered there, and Python runs its handler in
+    the main thread at once, inside the block.)  Python runs signal handlers
+    in the main thread only, so a block in another thread has nothing to
+    defer.  A signal that is ignored stays ignored."""
+    if threading.current_thread() is not threading.main_thread():
         yield
         return
+    caught: list[int] = []
+
+    def note(signum, frame):
+        caught.append(signum)
+
+    previous = {}
+    for s in _STOP_SIGNALS:
+        handler = signal.getsignal(s)
+        if handler is not signal.SIG_IGN and handler is not None:  # None: installed outside Python
+            previous[s] = signal.signal(s, note)
+    _held.append(caught)
     try:
         yield
     finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, old)
+        _held.pop()
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+        for s in dict.fromkeys(caught):
+            signal.raise_signal(s)  # the handler of before runs now (an enclosing block notes it again)
 
 
 def signal_pending() -> bool:
-    """Whether SIGINT or SIGTERM is waiting (inside `signals_deferred`)."""
-    try:
-        return bool(signal.sigpending() & {signal.SIGINT, signal.SIGTERM})
-    except AttributeError:
-        return False
+    """Whether SIGINT or SIGTERM arrived inside the open `signals_deferred` blocks."""
+    return any(_held)
 
 
 class StagedFolder:
