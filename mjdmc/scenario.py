@@ -17,7 +17,8 @@ in one line (`ConfigError`).  Schema (defaults are Table 6.1's):
     [control]     sample_time = 0.05, prediction_horizon = 180, control_horizon = 2,
                   move_suppression = 1.001 | {x, y, z, psi}, setpoint_filter = 0.6,
                   barrier_weight = 1.0, torque_limit = 12.0, thrust_limit = 20.0,
-                  solver = "proxqp", input_constraint = "barrier" | "hard",
+                  solver = "proxqp" (the per-axis problems), coupled_solver = "daqp" (the coupled
+                  x-y-z problems of the separating rule), input_constraint = "barrier" | "hard",
                   consensus = "euler_step" | "normalised" | "information_state",
                   engine = "batched" | "per_agent" (identical results; mjdmc.control.multiagent.team),
                   readings of the thesis' open passages (mjdmc.control.dmc.config.READINGS,
@@ -132,6 +133,7 @@ SCHEMA: dict[str, Any] = {
     "control": {"sample_time": NUMBER, "prediction_horizon": INTEGER, "control_horizon": INTEGER,
                 "move_suppression": "lambda", "setpoint_filter": NUMBER, "barrier_weight": NUMBER,
                 "torque_limit": NUMBER, "thrust_limit": NUMBER, "solver": STRING,
+                "coupled_solver": STRING,
                 "input_constraint": STRING, "consensus": STRING, "engine": STRING, "tilt_limit": NUMBER,
                 "move_suppression_form": STRING, "step_response": STRING, "rate_bounds": STRING,
                 "setpoint_start": STRING, "correction": STRING},

@@ -312,6 +312,7 @@ def test_an_ignored_signal_stays_ignored_in_a_deferred_block():
      "control.prediction_horizon: expected an integer in [1, 2000]"),
     (["--set", "control.control_horizon=51"], "control.control_horizon: expected an integer in [1, 50]"),
     (["--set", "control.consensus=foo"], "error: control.consensus: expected one of"),
+    (["--set", "control.coupled_solver=foo"], "error: control.coupled_solver: expected one of the installed qpsolvers"),
     (["--set", "agents=[]"], "error: agents: expected 1 to 512 agents"),
     (["--set", "control.move_suppression.z=0.5"], "error: control.move_suppression.z: expected a number >= 1"),
     (["--set", "control.move_suppression=0.5"], "error: control.move_suppression: expected a number >= 1"),

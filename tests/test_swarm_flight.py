@@ -7,6 +7,8 @@ geometry and the generated swaps and boxes flown through.
 
 import glob
 import os
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -48,12 +50,10 @@ def test_a_16_agent_swap_is_safe_with_the_separating_rule_and_touches_without():
 
 @pytest.mark.filterwarnings("ignore::UserWarning")  # qpsolvers converts the matrices for HiGHS
 def test_both_engines_fly_the_separating_rule_identically():
-    """The rule's rows and the coupled problems are the same for an agent stepped alone as in the team.
-    The solver is HiGHS (installed with mjdmc): ProxSuite's answers to these coupled QPs vary at its
-    tolerance (about 1e-8 m after 4 s) from one identical solve to the next, so with it no two runs,
-    in either engine, agree to the last bit (docs/avoidance.md)."""
+    """The rule's rows and the coupled problems are the same for an agent stepped alone as in the team
+    (the coupled problems on their default solver, DAQP: with ProxSuite no two runs, in either engine, agree
+    to the last bit; docs/avoidance.md, "Determinism")."""
     base = scenario_tree(Options("circle", 5, radius=3.0, altitude=4.0, duration=3.0))
-    base["control"]["solver"] = "highs"
     base["obstacles"] = [{"center": [0.0, 0.0, 2.5], "radius": 0.8}]
     runs = {}
     for engine in ("per_agent", "batched"):
@@ -65,6 +65,31 @@ def test_both_engines_fly_the_separating_rule_identically():
         np.testing.assert_array_equal(a.trajectory[key], b.trajectory[key], err_msg=key)
     for key in ("qp_failures", "qp_inexact", "deadlocks", "quad_contacts", "obstacle_contacts"):
         assert a.metrics[key] == b.metrics[key], key
+
+
+_FLY_AND_DIGEST = """
+import hashlib, os, sys
+import numpy as np
+from mjdmc.run import load_scenario, simulate
+heap = [np.empty(k % 13 + 1) for k in range(int(os.environ["HEAP_SHIFT"]))]  # moves where later arrays lie
+r = simulate(load_scenario("swarm/circle8", sys.argv[1:]))
+print(hashlib.sha1(np.ascontiguousarray(r.trajectory["position"]).tobytes()).hexdigest())
+"""
+
+
+def _digest_in_a_new_process(hash_seed: int, heap_shift: int, *overrides: str) -> str:
+    env = dict(os.environ, PYTHONHASHSEED=str(hash_seed), HEAP_SHIFT=str(heap_shift), MUJOCO_GL="disable")
+    done = subprocess.run([sys.executable, "-c", _FLY_AND_DIGEST, "duration=4", *overrides], env=env,
+                          capture_output=True, text=True, timeout=300, check=True)
+    return done.stdout.strip()
+
+
+def test_the_same_separating_run_in_two_processes_is_bit_identical():
+    """Two processes (other hash seeds, other heap layouts) fly the 8-agent swap's first 4 s alike, to the last
+    bit.  With ProxSuite on the coupled problems (`control.coupled_solver=proxqp`) they part at rounding level
+    within 2 s: its answers depend on where its buffers lie in memory (docs/avoidance.md, "Determinism")."""
+    first = _digest_in_a_new_process(0, 0)
+    assert len(first) == 40 and _digest_in_a_new_process(1, 777) == first
 
 
 def test_thesis_runs_report_no_deadlock_count():

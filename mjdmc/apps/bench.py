@@ -110,7 +110,7 @@ def closed_loop(n: int, timestep: float, duration: float, scene: str = "crowded"
 
     scenario = ring_scenario(n, timestep, duration, scene)
     if solver is not None:
-        scenario = replace(scenario, control=replace(scenario.control, solver=solver))
+        scenario = replace(scenario, control=replace(scenario.control, solver=solver, coupled_solver=solver))
     result = simulate(scenario)
     axis = result.trajectory["solve_time"]  # (T, N, 4)
     result.metrics["constrained_share"] = float(result.trajectory["constraint_active"].any(axis=2).mean())

@@ -50,7 +50,13 @@ class DmcConfig:
         setpoint_filter: alpha of (4.4), in [0, 1).
         barrier_weight: mu of (5.6).
         limits: whole-command bounds (Table 6.1).
-        solver: qpsolvers backend name.
+        solver: qpsolvers backend name of the per-axis problems (x, y, z, psi).
+        coupled_solver: qpsolvers backend name of the coupled x-y-z problems (a rule that couples the
+            axes: the separating rule, ours).  DAQP by default, not ProxSuite: on these problems
+            (6 variables, up to ~200 nearly parallel rows, Hessian eigenvalues 1e-3 to 1e2) ProxSuite's
+            answer depends in its last bits on where its buffers lie in memory, so the same run
+            flown in two processes parts (measured: 8 of 20 recorded problems; DAQP 0 of 20), and
+            DAQP flies the 16-agent swap about twice as fast (docs/avoidance.md, "Determinism").
         input_constraint: "barrier" (5.6) or "hard" (plain-QP bounds).
         consensus: reading of (4.3), see `mjdmc.control.multiagent.consensus`.
         engine: "batched" (all agents stepped together, one kernel call per
@@ -75,6 +81,7 @@ class DmcConfig:
     barrier_weight: float = 1.0
     limits: ControlLimits = ControlLimits()
     solver: str = "proxqp"
+    coupled_solver: str = "daqp"
     input_constraint: str = "barrier"
     consensus: str = "euler_step"
     engine: str = "batched"
@@ -106,6 +113,7 @@ class DmcConfig:
             raise ConfigError(f"control.input_constraint: expected one of {INPUT_CONSTRAINT_MODES}, "
                               f"got {self.input_constraint!r}")
         check_solver(self.solver)
+        check_solver(self.coupled_solver, "control.coupled_solver")
         KernelSettings(mode=self.input_constraint, barrier_weight=self.barrier_weight)  # validates mu
         if self.engine not in ENGINES:
             raise ConfigError(f"control.engine: expected one of {ENGINES}, got {self.engine!r}")

@@ -319,7 +319,8 @@ class DmcTeam:
         key = (agent, slot)
         found = self._slots.get(key)
         if found is None:
-            found = self._slots[key] = ProblemSlot(self.config.solver)
+            solver = self.config.coupled_solver if slot == COUPLED else self.config.solver
+            found = self._slots[key] = ProblemSlot(solver)
         return found
 
 

@@ -49,9 +49,10 @@ ADD_PER_ROUND = 4  # most violated rows added to the working set per round
 MAX_ROUNDS = 12
 
 
-def check_solver(name: str) -> str:
+def check_solver(name: str, key: str = "control.solver") -> str:
+    """`name` if it is an installed qpsolvers backend, else a one-line ConfigError naming `key`."""
     if name not in qpsolvers.available_solvers:
-        raise ConfigError(f"control.solver: expected one of the installed qpsolvers backends "
+        raise ConfigError(f"{key}: expected one of the installed qpsolvers backends "
                           f"{sorted(qpsolvers.available_solvers)}, got {name!r}")
     return name
 
