@@ -55,7 +55,7 @@ class BenchConfig:
     duration: float = 10.0
     repeats: int = 3
     solver_agents: int = 16  # team size whose constrained problems are replayed per solver (else the first)
-    solver: str | None = None  # the QP backend of every closed loop (None: the scenes' own, proxqp)
+    solver: str | None = None  # the QP backend of every closed loop (None: the scenes' own, proxqp; daqp for the coupled problems)
 
     def validate(self) -> None:
         if not self.agents or any(n < 3 for n in self.agents):
@@ -223,7 +223,7 @@ def markdown(results: dict, command: str) -> str:
              f"Machine: {m['processor']}, {m['cores']} cores (one used), {m['machine']}, Python {m['python']}, "
              f"MuJoCo {m['mujoco']}, NumPy {m['numpy']}. {results['config']['duration_s']:g} s simulated per run, "
              f"median of {results['config']['repeats']}; QP backend: "
-             f"{results['config'].get('solver') or 'the scenes’ own (proxqp)'}.", "",
+             f"{results['config'].get('solver') or 'the scenes’ own (proxqp; daqp for the coupled problems)'}.", "",
              "| scene | N | physics | closed loop [× real time] | MuJoCo alone [× real time] | cost ratio loop / MuJoCo | "
              "agent-steps constrained | axis solve median / p99 [µs] | agent step median / p99 [µs] | "
              "QP failures / inexact |",
