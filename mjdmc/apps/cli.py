@@ -110,7 +110,8 @@ def _parser() -> argparse.ArgumentParser:
                        help="benchmark scenes (default all: the thesis' Case 2 rings crowded and spread, the "
                        "separating rule's swap; see mjdmc.apps.bench_scene)")
     bench.add_argument("--repeats", type=int, help="runs per measurement, the median is reported (default 3)")
-    bench.add_argument("--solver", help="QP backend of every closed loop (default: the scenes' own, proxqp)")
+    bench.add_argument("--solver", help="QP backend of every problem of every closed loop (default: the scenes' own, proxqp; "
+                       "daqp for the coupled problems)")
     bench.add_argument("--json", type=_path, default=Path("out") / "bench.json", help="results file")
     bench.add_argument("--markdown", type=_path, metavar="BENCHMARKS.md",
                        help="write the table between the bench markers of this file")
@@ -145,7 +146,7 @@ def _parser() -> argparse.ArgumentParser:
     gen.add_argument("--method", default="separating", choices=["separating", "none"],
                      help="avoidance (none: the same scenario without avoidance)")
     gen.add_argument("--name", help="scenario name (default KIND<N>)")
-    gen.add_argument("--solver", help="control.solver of the scenario (default: the DMC's, proxqp)")
+    gen.add_argument("--solver", help="control.solver of the scenario: the per-axis problems' QP backend (default: the DMC's, proxqp)")
     gen.add_argument("--out", type=_path, required=True, metavar="FILE.toml", help="the scenario file to write")
     return parser
 

@@ -33,9 +33,10 @@ thesis' agents start, and sends each to an absolute goal (`[formation] shape
 
 The scenario flies the separating rule with range sensing and the tilt
 rows (`DEFAULT_SETTINGS`); `--method none` writes the same scenario without
-avoidance; `--solver` sets `control.solver` (e.g. "daqp", from the
-`.[solvers]` extra: about 2.8x as fast as the default on the 16-agent swap,
-BENCHMARKS.md).  The topology (required by the schema) is the
+avoidance; `--solver` sets `control.solver`, the QP backend of the
+per-axis problems (the coupled x-y-z problems of the separating rule have
+their own, `control.coupled_solver`, DAQP by default: docs/avoidance.md,
+"Determinism").  The topology (required by the schema) is the
 undirected ring: with absolute goals and range sensing nobody uses it.  The
 duration is the longest straight path at 0.8 m/s plus 30 s, in whole tens of
 seconds (the swaps' jams at the centre take most of the extra time).
