@@ -346,3 +346,28 @@ def test_bad_scenario_keys_are_one_line_errors(override, message):
     with pytest.raises(ConfigError, match=message) as err:
         load_scenario("thesis/case2", [override])
     assert "\n" not in str(err.value)
+
+
+def test_the_drift_moves_an_agents_own_rows_by_where_it_keeps_landing_off_its_plan():
+    """params.drift_steps K: the rows hold on y_hat(k) + min(k, K) d, d a moving average (time constant
+    drift_window) of where the agent lands against its plan per step: each row's lower bound drops by
+    n . d min(k, K); no drift before the first plan, none for an agent that lands on its plan."""
+    dt, K, window = 0.05, 10, 0.5
+    plans = np.array([straight([0, 0, 5], [1.0, 0, 0]), straight([3, 0, 5], [-1.0, 0, 0])])
+    start = plans[:, :, 0] - np.array([[1.0, 0, 0], [-1.0, 0, 0]]) * dt
+    rule = make_rule(2, {"drift_steps": K, "drift_window": window})
+    np.testing.assert_array_equal(rule.rows(knowledge(start, plans, time=0.0)).lower,
+                                  make_rule(2).rows(knowledge(start, plans)).lower)  # nothing planned yet
+    off = np.array([0.03, 0.0, 0.0])  # agent 0 lands 3 cm further along +x (towards agent 1) than planned
+    landed = plans[:, :, 0] + np.array([off, [0.0, 0.0, 0.0]])
+    later = np.concatenate([plans[:, :, 1:], plans[:, :, -1:]], axis=2)
+    drifting = rule.rows(knowledge(landed, later, time=dt))
+    reference = make_rule(2).rows(knowledge(landed, later, time=dt))
+    normal, steps, low = rows_of(drifting, 0)
+    _, _, ref = rows_of(reference, 0)
+    d = (1 - np.exp(-dt / window)) * off
+    np.testing.assert_allclose(low, ref - (normal @ d) * np.minimum(steps, K), atol=1e-12)
+    assert np.all(low > ref)  # it drifts towards the plane: its rows ask for more room
+    _, _, low_j = rows_of(drifting, 1)
+    _, _, ref_j = rows_of(reference, 1)
+    np.testing.assert_allclose(low_j, ref_j, atol=1e-12)  # agent 1 landed on its plan

@@ -84,7 +84,7 @@ from mjdmc.errors import ConfigError
 
 #: the rule's parameters (`[avoidance.params]`) and their defaults (docs/avoidance.md)
 DEFAULTS = {"steps": 0, "step_growth": 0.2, "margin": 0.1, "tightening": 0.001, "conflict": 2.0, "stiffness": 100.0,
-            "reserve": 0.1, "reserve_gain": 0.0, "reserve_window": 2.0,
+            "reserve": 0.1, "reserve_gain": 0.0, "reserve_window": 2.0, "drift_steps": 0, "drift_window": 0.5,
             "deadlock_time": 2.0, "deadlock_speed": 0.2, "deadlock_band": 0.3, "deadlock_angle": 25.0,
             "deadlock_hold": 8.0}
 
@@ -142,6 +142,12 @@ class Separating:
         self.reserve, self.reserve_gain = float(p["reserve"]), float(p["reserve_gain"])
         self.decay = float(np.exp(-self.dt / max(float(p["reserve_window"]), 1e-12)))
         self.deviation = np.zeros(context.n_agents)  # [m] the decaying peak per agent
+        # prototype: the drift (a moving average of where the agent lands against its plan, per step) that
+        # the rows add to the agent's own prediction, extrapolated over up to `drift_steps` steps
+        self.drift_steps = int(p["drift_steps"])
+        self.drift_decay = float(np.exp(-self.dt / max(float(p["drift_window"]), 1e-12)))
+        self.drift = np.zeros((context.n_agents, 3))
+        self.drift_planned = np.full((context.n_agents, 3), np.nan)
         self.planned_next = np.full((context.n_agents, 3), np.nan)  # [m] each agent's plan for the next step
         self.deadlock_time, self.deadlock_hold = float(p["deadlock_time"]), float(p["deadlock_hold"])
         self.close = 2 * (self.r_s + self.margin) + float(p["deadlock_band"])
@@ -159,7 +165,15 @@ class Separating:
         radius = self.r_s + self._reserve(knowledge, plan)  # (A,) [m] r_s + each agent's reserve
         pairs, deadlocks = self._pair_rows(knowledge, own, radius)
         rows = OutputRows.concatenate([pairs, self._obstacle_rows(knowledge, own, radius)])
-        return OutputRows(rows.agent, rows.weights, rows.first, rows.last, rows.lower, rows.upper, deadlocks)
+        lower = rows.lower
+        if self.drift_steps > 0:
+            agents = knowledge.agents
+            landed = np.nan_to_num(knowledge.position - self.drift_planned[agents], nan=0.0)
+            self.drift[agents] = self.drift_decay * self.drift[agents] + (1 - self.drift_decay) * landed
+            self.drift_planned[agents] = plan[:, :, 0]
+            shift = self.drift[agents[rows.agent]] * np.minimum(rows.first, self.drift_steps)[:, None]  # (R, 3)
+            lower = lower - np.sum(rows.weights * shift, axis=1)  # rows on y_hat + drift
+        return OutputRows(rows.agent, rows.weights, rows.first, rows.last, lower, rows.upper, deadlocks)
 
     def _reserve(self, knowledge: Knowledge, plan: np.ndarray) -> np.ndarray:
         """(A,) the reserve [m] of each agent of `knowledge`."""
