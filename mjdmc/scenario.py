@@ -52,7 +52,10 @@ in one line (`ConfigError`).  Schema (defaults are Table 6.1's):
                   margin) + conflict), reserve = 0.1 [m] (added to r_s in the agent's own half of
                   each plane: room for landing off its plan), reserve_gain = 0.0 (adds this times a
                   decaying peak of how far the agent lands from its plan), reserve_window = 2.0 [s]
-                  (that peak's time constant), deadlock_time = 2.0 [s], deadlock_speed = 0.2 [m/s],
+                  (that peak's time constant), drift_steps = 0 (K: the own rows hold on the
+                  prediction plus min(k, K) times the average per-step landing error; 0: off),
+                  drift_window = 0.5 [s] (that average's time constant),
+                  deadlock_time = 2.0 [s], deadlock_speed = 0.2 [m/s],
                   deadlock_band = 0.3 [m], deadlock_angle = 25.0 [deg], deadlock_hold = 8.0 [s]
                   (mjdmc.control.avoidance.separating, docs/avoidance.md)
     [[agents]]    start = [x, y, z, psi]      (at least one)

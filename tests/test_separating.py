@@ -325,6 +325,8 @@ def test_each_agent_gets_the_same_rows_alone_as_in_the_team():
     ({"margin": -0.1}, r"avoidance.params.margin: expected a number >= 0"),
     ({"deadlock_angle": 90}, r"avoidance.params.deadlock_angle: expected degrees in \[0, 90\)"),
     ({"conflict": "far"}, r"avoidance.params.conflict: expected a number >= 0"),
+    ({"drift_steps": 1.5}, r"avoidance.params.drift_steps: expected an integer >= 0"),
+    ({"drift_window": -1}, r"avoidance.params.drift_window: expected a number >= 0"),
 ])
 def test_bad_parameters_name_the_key(params, message):
     with pytest.raises(ConfigError, match=message):

@@ -133,7 +133,8 @@ def grid() -> list[Point]:
                              ("agent 1 motor_out at 10 s", (FAULT.format("motor_out"),)),
                              ("all at once", TARGET)):
         points.append(Point("separating, Case 2 geometry", label, (*SEPARATING, *overrides)))
-    for label, overrides in (("nominal", ()), ("all at once (the issue's target)", TARGET)):
+    for label, overrides in (("nominal", ()), ("all at once (the issue's target)", TARGET),
+                             ("all at once, drift term (drift_steps = 10)", (*TARGET, "avoidance.params.drift_steps=10"))):
         points.append(Point("separating, 16-agent swap", label, (*SEPARATING, *overrides), scenario=SWAP))
     return points
 

@@ -34,6 +34,19 @@ the reserve grows with how far the agent does land off its plan:
 step| (0 by default: measured, it helped less than the fixed reserve,
 docs/avoidance.md).
 
+Drift (`params.drift_steps` K, 0 = off, the default; `params.drift_window`,
+0.5 s): each agent's own rows hold on y_hat_i(k) + min(k, K) d_i instead of
+y_hat_i(k), d_i a moving average (time constant `drift_window`) of where the
+agent lands against its plan per control step.  Under wind and gusts an agent
+keeps landing off its plan in the same direction (measured on the 16-agent
+swap under every disturbance at once: 4 cm per step, its plan 0.12 m off
+0.25 s ahead, against 1 mm and 8 mm in still air; docs/avoidance.md), which
+the DMC's constant correction (4.14) does not carry along the horizon; the
+drift term extrapolates it over the first K steps, so that the agent keeps
+its own side of each plane where it will really be.  Each row's lower bound
+drops by n_k . d_i min(k, K) (the neighbours' plans are not changed: each
+agent keeps its own half).
+
 The buffer splits the margin (`params.margin`, above r_s) so that the two
 plans satisfy their rows where they can, above a floor that tightens along
 the horizon (constraint tightening, as in robust MPC):
@@ -101,6 +114,10 @@ def check_separating(config, n_agents: int) -> None:
             if not (isinstance(value, int) and not isinstance(value, bool) and value >= 0):
                 raise ConfigError(f"avoidance.params.steps: expected an integer >= 0 (0: the whole horizon), "
                                   f"got {value!r}")
+        elif key == "drift_steps":
+            if not (isinstance(value, int) and not isinstance(value, bool) and value >= 0):
+                raise ConfigError(f"avoidance.params.drift_steps: expected an integer >= 0 (0: no drift term), "
+                                  f"got {value!r}")
         elif key == "stiffness":
             if not (number and value >= 1):
                 raise ConfigError(f"avoidance.params.stiffness: expected a number >= 1, got {value!r}")
@@ -142,8 +159,8 @@ class Separating:
         self.reserve, self.reserve_gain = float(p["reserve"]), float(p["reserve_gain"])
         self.decay = float(np.exp(-self.dt / max(float(p["reserve_window"]), 1e-12)))
         self.deviation = np.zeros(context.n_agents)  # [m] the decaying peak per agent
-        # prototype: the drift (a moving average of where the agent lands against its plan, per step) that
-        # the rows add to the agent's own prediction, extrapolated over up to `drift_steps` steps
+        # the drift (a moving average of where the agent lands against its plan, per step) that the rows add
+        # to the agent's own prediction, extrapolated over up to `drift_steps` steps (0: none)
         self.drift_steps = int(p["drift_steps"])
         self.drift_decay = float(np.exp(-self.dt / max(float(p["drift_window"]), 1e-12)))
         self.drift = np.zeros((context.n_agents, 3))
