@@ -43,9 +43,9 @@ def test_the_study_refuses_bad_options_in_one_line(tmp_path, capsys):
     assert tool.main(["--out", str(tmp_path / "o"), "--only", "gravity", "--quiet"]) == 2
     assert "--only: expected one of" in capsys.readouterr().err
     grid = tool.grid()
-    assert not [p for p in grid if p.pending] and len(grid) == 37
+    assert not [p for p in grid if p.pending] and len(grid) == 38
     ours = [p for p in grid if p.factor.startswith("separating")]
-    assert {p.scenario for p in ours} == {"thesis/case2", "swarm/circle16"} and len(ours) == 9
+    assert {p.scenario for p in ours} == {"thesis/case2", "swarm/circle16"} and len(ours) == 10
     assert all("avoidance.method=separating" in p.overrides for p in ours)
 
 
