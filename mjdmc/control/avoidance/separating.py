@@ -164,7 +164,6 @@ class Separating:
         self.drift_steps = int(p["drift_steps"])
         self.drift_decay = float(np.exp(-self.dt / max(float(p["drift_window"]), 1e-12)))
         self.drift = np.zeros((context.n_agents, 3))
-        self.drift_planned = np.full((context.n_agents, 3), np.nan)
         self.planned_next = np.full((context.n_agents, 3), np.nan)  # [m] each agent's plan for the next step
         self.deadlock_time, self.deadlock_hold = float(p["deadlock_time"]), float(p["deadlock_hold"])
         self.close = 2 * (self.r_s + self.margin) + float(p["deadlock_band"])
@@ -179,28 +178,33 @@ class Separating:
     def rows(self, knowledge: Knowledge) -> OutputRows:
         plan = knowledge.prediction if knowledge.plan is None else knowledge.plan
         own = plan[:, :, self.steps - 1]
-        radius = self.r_s + self._reserve(knowledge, plan)  # (A,) [m] r_s + each agent's reserve
+        landed = self._landed(knowledge, plan) if self.reserve_gain != 0.0 or self.drift_steps > 0 else None
+        radius = self.r_s + self._reserve(knowledge, landed)  # (A,) [m] r_s + each agent's reserve
         pairs, deadlocks = self._pair_rows(knowledge, own, radius)
         rows = OutputRows.concatenate([pairs, self._obstacle_rows(knowledge, own, radius)])
         lower = rows.lower
         if self.drift_steps > 0:
             agents = knowledge.agents
-            landed = np.nan_to_num(knowledge.position - self.drift_planned[agents], nan=0.0)
             self.drift[agents] = self.drift_decay * self.drift[agents] + (1 - self.drift_decay) * landed
-            self.drift_planned[agents] = plan[:, :, 0]
             shift = self.drift[agents[rows.agent]] * np.minimum(rows.first, self.drift_steps)[:, None]  # (R, 3)
             lower = lower - np.sum(rows.weights * shift, axis=1)  # rows on y_hat + drift
         return OutputRows(rows.agent, rows.weights, rows.first, rows.last, lower, rows.upper, deadlocks)
 
-    def _reserve(self, knowledge: Knowledge, plan: np.ndarray) -> np.ndarray:
-        """(A,) the reserve [m] of each agent of `knowledge`."""
+    def _landed(self, knowledge: Knowledge, plan: np.ndarray) -> np.ndarray:
+        """(A, 3) [m] where each agent of `knowledge` is against its plan for this step (0 before its first
+        plan); keeps this step's plans for the next call."""
+        agents = knowledge.agents
+        landed = np.nan_to_num(knowledge.position - self.planned_next[agents], nan=0.0)
+        self.planned_next[agents] = plan[:, :, 0]
+        return landed
+
+    def _reserve(self, knowledge: Knowledge, landed: np.ndarray | None) -> np.ndarray:
+        """(A,) the reserve [m] of each agent of `knowledge`, from where they landed against their plans."""
         if self.reserve_gain == 0.0:
             return np.full(knowledge.size, self.reserve)
         agents = knowledge.agents
-        landed = knowledge.position - self.planned_next[agents]  # NaN before an agent's first plan
-        deviation = np.nan_to_num(np.sqrt(np.sum(landed * landed, axis=1)), nan=0.0)
+        deviation = np.sqrt(np.sum(landed * landed, axis=1))
         self.deviation[agents] = np.maximum(deviation, self.decay * self.deviation[agents])
-        self.planned_next[agents] = plan[:, :, 0]
         return self.reserve + self.reserve_gain * self.deviation[agents]
 
     def _pair_rows(self, knowledge: Knowledge, own: np.ndarray, radius: np.ndarray) -> tuple[OutputRows, np.ndarray]:
