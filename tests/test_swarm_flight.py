@@ -6,9 +6,8 @@ geometry and the generated swaps and boxes flown through.
 """
 
 import glob
+import importlib.util
 import os
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -67,29 +66,23 @@ def test_both_engines_fly_the_separating_rule_identically():
         assert a.metrics[key] == b.metrics[key], key
 
 
-_FLY_AND_DIGEST = """
-import hashlib, os, sys
-import numpy as np
-from mjdmc.run import load_scenario, simulate
-heap = [np.empty(k % 13 + 1) for k in range(int(os.environ["HEAP_SHIFT"]))]  # moves where later arrays lie
-r = simulate(load_scenario("swarm/circle8", sys.argv[1:]))
-print(hashlib.sha1(np.ascontiguousarray(r.trajectory["position"]).tobytes()).hexdigest())
-"""
-
-
-def _digest_in_a_new_process(hash_seed: int, heap_shift: int, *overrides: str) -> str:
-    env = dict(os.environ, PYTHONHASHSEED=str(hash_seed), HEAP_SHIFT=str(heap_shift), MUJOCO_GL="disable")
-    done = subprocess.run([sys.executable, "-c", _FLY_AND_DIGEST, "duration=4", *overrides], env=env,
-                          capture_output=True, text=True, timeout=300, check=True)
-    return done.stdout.strip()
+def _process_determinism():
+    """tools/process_determinism.py as a module."""
+    path = os.path.join(os.path.dirname(__file__), "..", "tools", "process_determinism.py")
+    spec = importlib.util.spec_from_file_location("process_determinism", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
 
 
 def test_the_same_separating_run_in_two_processes_is_bit_identical():
     """Two processes (other hash seeds, other heap layouts) fly the 8-agent swap's first 4 s alike, to the last
     bit.  With ProxSuite on the coupled problems (`control.coupled_solver=proxqp`) they part at rounding level
-    within 2 s: its answers depend on where its buffers lie in memory (docs/avoidance.md, "Determinism")."""
-    first = _digest_in_a_new_process(0, 0)
-    assert len(first) == 40 and _digest_in_a_new_process(1, 777) == first
+    within 2 s: its answers depend on where its buffers lie in memory (docs/avoidance.md, "Determinism";
+    `tools/process_determinism.py` flies both solvers)."""
+    tool = _process_determinism()
+    first, second = (tool.digest_in_a_new_process("swarm/circle8", ["duration=4"], *layout) for layout in tool.LAYOUTS)
+    assert len(first) == 40 and second == first
 
 
 def test_thesis_runs_report_no_deadlock_count():
