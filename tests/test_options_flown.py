@@ -42,9 +42,9 @@ def test_a_second_qp_backend_is_installed():
 
 @contextmanager
 def counting_backend_calls() -> Iterator[list[int]]:
-    """Count the QP backends' `solve` calls (both routes) while the block runs."""
+    """Count the QP backends' `solve` calls (every route) while the block runs."""
     calls = [0]
-    saved = {cls: cls.solve for cls in (qp_backend.ProxqpBackend, qp_backend.QpsolversBackend)}
+    saved = {cls: cls.solve for cls in (qp_backend.ProxqpBackend, qp_backend.DaqpBackend, qp_backend.QpsolversBackend)}
 
     def spy(original):
         def solve(self, *args, **kwargs):

@@ -54,24 +54,24 @@ def _check_floor(config, n_agents: int) -> None:
         raise ConfigError(f"avoidance.evasion_floor: expected a number >= 0, got {config.evasion_floor}")
 
 
+def _check_per_agent(values, n_agents: int, key: str, one: str, allowed, each: str) -> None:
+    """`avoidance.<key>` holds one of `allowed` per agent, else a one-line ConfigError."""
+    if values is None or len(values) != n_agents:
+        got = "none" if values is None else len(values)
+        raise ConfigError(f"avoidance.{key}: expected {one} per agent ({n_agents}), got {got}")
+    bad = [v for v in values if v not in allowed]
+    if bad:
+        raise ConfigError(f"avoidance.{key}: expected {each}, got {bad[0]!r}")
+
+
 def _check_case2(config, n_agents: int) -> None:
     _check_rule(config, n_agents)
-    if config.directions is None or len(config.directions) != n_agents:
-        got = "none" if config.directions is None else len(config.directions)
-        raise ConfigError(f"avoidance.directions: expected one direction per agent ({n_agents}), got {got}")
-    bad = [d for d in config.directions if d not in DIRECTIONS]
-    if bad:
-        raise ConfigError(f"avoidance.directions: expected each of {DIRECTIONS}, got {bad[0]!r}")
+    _check_per_agent(config.directions, n_agents, "directions", "one direction", DIRECTIONS, f"each of {DIRECTIONS}")
 
 
 def _check_case3(config, n_agents: int) -> None:
     _check_floor(config, n_agents)
-    if config.evasion is None or len(config.evasion) != n_agents:
-        got = "none" if config.evasion is None else len(config.evasion)
-        raise ConfigError(f"avoidance.evasion: expected one of +1/-1 per agent ({n_agents}), got {got}")
-    bad = [e for e in config.evasion if e not in (1, -1)]
-    if bad:
-        raise ConfigError(f"avoidance.evasion: expected +1 or -1, got {bad[0]!r}")
+    _check_per_agent(config.evasion, n_agents, "evasion", "one of +1/-1", (1, -1), "+1 or -1")
 
 
 def _open_bounds(size: int) -> tuple[np.ndarray, np.ndarray]:

@@ -31,11 +31,19 @@ rule that couples axes it changes from step to step.
   any of this, when the QP has rows only (the barrier's Newton steps), the
   previous solve's active rows are tried as a verified active-set guess
   (`mjdmc.control.optimization.active_set`).
+* `DaqpBackend` (solver "daqp", the default of the coupled problems): DAQP
+  called directly with exactly the arrays that `qpsolvers.solve_qp(...,
+  solver="daqp")` hands it (the finite rows stacked one-sided, the box as
+  DAQP's simple bounds), so its answers are bit for bit qpsolvers' without
+  qpsolvers' per-call overhead (about half of each call at 6 variables and
+  ~400 rows; BENCHMARKS.md).
 * `QpsolversBackend` (any other installed qpsolvers backend by name): a
   fresh `qpsolvers.solve_qp` call with the finite rows only.
 """
 
 from __future__ import annotations
+
+from ctypes import c_int
 
 import numpy as np
 import qpsolvers
@@ -68,6 +76,39 @@ class QpsolversBackend:
         G = np.vstack([C[up], -C[low]]) if (up.any() or low.any()) else None
         h = np.concatenate([u[up], -l[low]]) if G is not None else None
         return qpsolvers.solve_qp(H, g, G, h, lb=lb, ub=ub, solver=self.solver)
+
+
+DAQP_INFINITY = 1e30  # the unbounded side of DAQP's rows, as qpsolvers gives it
+
+
+class DaqpBackend:
+    """DAQP without qpsolvers in between: the arrays and flags of qpsolvers' DAQP interface
+    (qpsolvers 4: `qpsolvers.solvers.daqp_.daqp_solve_problem`), no per-call Problem object."""
+
+    def __init__(self):
+        import daqp
+
+        self.solver = "daqp"
+        self._solve = daqp.solve
+
+    def solve(self, H, g, C, l, u, lb=None, ub=None) -> np.ndarray | None:
+        up, low = np.isfinite(u), np.isfinite(l)
+        if up.any() or low.any():
+            A, upper = np.vstack([C[up], -C[low]]), np.concatenate([u[up], -l[low]])
+        else:
+            A, upper = np.zeros((0, len(g))), np.zeros(0)
+        if lb is not None or ub is not None:  # the box first, as DAQP's simple bounds
+            n = len(g)
+            bupper, blower = np.empty(n + len(upper)), np.full(n + len(upper), -DAQP_INFINITY)
+            bupper[:n] = ub if ub is not None else DAQP_INFINITY
+            if lb is not None:
+                blower[:n] = lb
+            bupper[n:] = upper
+        else:
+            bupper, blower = upper, np.full(len(upper), -DAQP_INFINITY)
+        x, _, exitflag, _ = self._solve(H, g, A, bupper, blower, np.zeros(len(bupper), dtype=c_int),
+                                        primal_start=None)
+        return x if exitflag > 0 else None
 
 
 class ProxqpBackend:
@@ -218,4 +259,6 @@ def _violation(r: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
 def make_backend(solver: str):
     """The QP backend of one problem slot for a qpsolvers solver name."""
     check_solver(solver)
-    return ProxqpBackend() if solver == "proxqp" else QpsolversBackend(solver)
+    if solver == "proxqp":
+        return ProxqpBackend()
+    return DaqpBackend() if solver == "daqp" else QpsolversBackend(solver)
