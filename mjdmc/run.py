@@ -121,7 +121,7 @@ def simulate(scenario: Scenario, on_step: Callable[[], None] | None = None, cont
                                     timestep=scenario.timestep, safety_radius=scenario.avoidance.safety_radius))
     team = controller if controller is not None else controller_factory(scenario.controller)(scenario, scene)
     sim = make_plant(scenario.plant, scene, control_period=scenario.control.sample_time,
-                     safety_distance=2 * scenario.avoidance.safety_radius)
+                     safety_distance=2 * scenario.avoidance.safety_radius, mixer=scenario.mixer)
     realism = Realism(scenario, scene, sim, team)  # sensors, radio, faults, air: nothing at their defaults
     flown = realism.controller
     for observer in observers:

@@ -13,7 +13,9 @@ in one line (`ConfigError`).  Schema (defaults are Table 6.1's):
     [physics]     timestep = 0.002,
                   the air (MuJoCo only; all off by default, mjdmc.sim.aerodynamics):
                   wind = [vx, vy, vz] [m/s], gust = std. dev. [m/s] (seeded), gust_time = 1.0 [s],
-                  drag = false (linear rotor drag), ground_effect = false, downwash = false
+                  drag = false (linear rotor drag), ground_effect = false, downwash = false,
+                  mixer = "clip" | "attitude" (rotor forces out of [0, f_max]: each clipped, or the
+                  torques kept and the thrust moved, ours; mjdmc.plant.mixer)
     [control]     sample_time = 0.05, prediction_horizon = 180, control_horizon = 2,
                   move_suppression = 1.001 | {x, y, z, psi}, setpoint_filter = 0.6,
                   barrier_weight = 1.0, torque_limit = 12.0, thrust_limit = 20.0,
@@ -115,6 +117,7 @@ from mjdmc.errors import ConfigError
 from mjdmc.faults import Fault, validate_faults
 from mjdmc.plant.scene import Obstacle
 from mjdmc.resources import resolve_scenario
+from mjdmc.plant.mixer import MIXERS
 from mjdmc.sim.aerodynamics import AeroConfig
 from mjdmc.sim.loop import whole_periods
 from mjdmc.sim.plant import PLANTS
@@ -128,7 +131,7 @@ SCHEMA: dict[str, Any] = {
     "name": STRING, "duration": NUMBER, "seed": INTEGER, "start_jitter": NUMBER, "description": STRING,
     "controller": STRING, "plant": STRING,
     "physics": {"timestep": NUMBER, "wind": "vector3", "gust": NUMBER, "gust_time": NUMBER, "drag": "boolean",
-                "ground_effect": "boolean", "downwash": "boolean"},
+                "ground_effect": "boolean", "downwash": "boolean", "mixer": STRING},
     "sensing": {"position_noise": NUMBER, "velocity_noise": NUMBER, "attitude_noise": NUMBER, "rate_noise": NUMBER,
                 "acceleration_noise": NUMBER, "rate": NUMBER, "estimator": STRING},
     "communication": {"delay": NUMBER, "loss": NUMBER, "burst": INTEGER, "range": NUMBER},
@@ -185,6 +188,7 @@ class Scenario:
         communication: the DMC team's radio (`mjdmc.control.multiagent.channel`).
         faults: failing agents (`mjdmc.faults`).
         aero: the air of `[physics]` (`mjdmc.sim.aerodynamics`).
+        mixer: how rotor forces out of [0, f_max] are met, one of `mjdmc.plant.mixer.MIXERS`.
     """
 
     name: str
@@ -205,6 +209,7 @@ class Scenario:
     communication: CommunicationConfig = CommunicationConfig()
     faults: tuple[Fault, ...] = ()
     aero: AeroConfig = AeroConfig()
+    mixer: str = "clip"
 
     def flown_starts(self) -> tuple:
         """The starts with the seeded x-y jitter applied (the starts themselves when it is 0)."""
@@ -507,6 +512,9 @@ def scenario_from_tree(tree: dict) -> Scenario:
     limits = ControlLimits(torque=float(ctl.pop("torque_limit", 12.0)), thrust=float(ctl.pop("thrust_limit", 20.0)))
     control = DmcConfig(limits=limits, **ctl)
     timestep = float(tree.get("physics", {}).get("timestep", 0.002))
+    mixer = tree.get("physics", {}).get("mixer", "clip")
+    if mixer not in MIXERS:
+        raise ConfigError(f"physics.mixer: expected one of {MIXERS}, got {mixer!r}")
     _check_timing(float(tree["duration"]), timestep, control.sample_time, n)
     form = dict(tree.get("formation", {}))
     for key in ("offsets", "goals"):
@@ -536,7 +544,7 @@ def scenario_from_tree(tree: dict) -> Scenario:
                     formation=formation, control=control, avoidance=avoidance, obstacles=obstacles,
                     duration=float(tree["duration"]), timestep=timestep,
                     seed=int(seed), start_jitter=jitter, description=tree.get("description", ""), plant=plant,
-                    sensing=sensing, communication=communication, faults=faults, aero=aero)
+                    sensing=sensing, communication=communication, faults=faults, aero=aero, mixer=mixer)
 
 
 def _realism(tree: dict, n_agents: int, sample_time: float,

@@ -139,3 +139,76 @@ def test_a_clipped_mix_reports_the_forces_it_was_asked_for(quad):
     assert result.saturated.any()
     np.testing.assert_allclose(mixer.wrench(result.requested), wrench, atol=1e-9)
     np.testing.assert_array_equal(result.saturated, result.forces != result.requested)
+
+
+def test_the_attitude_first_mixer_keeps_the_torques_and_moves_the_thrust(quad):
+    """Low thrust with a large pitch torque: clipping loses the torque, attitude first keeps it exactly
+    with the nearest thrust at which every force fits; where nothing saturates both mixers agree."""
+    clip, first = Mixer(quad, "clip"), Mixer(quad, "attitude")
+    f_max = quad.max_rotor_force
+    low_thrust = np.array([[0.5, 0.0, 1.5, 0.02], [58.0, 0.4, -0.9, 0.0]])  # near 0 N; near 4 f_max
+    kept = first.mix(low_thrust)
+    assert np.all(kept.forces >= 0) and np.all(kept.forces <= f_max)
+    np.testing.assert_allclose(first.wrench(kept.forces)[:, 1:], low_thrust[:, 1:], rtol=0, atol=1e-12)
+    assert kept.saturated.any(axis=1).all()
+    # the nearest feasible thrust: one rotor at 0 (row 0) or at f_max (row 1)
+    assert kept.forces[0].min() == pytest.approx(0.0, abs=1e-12)
+    assert kept.forces[1].max() == pytest.approx(f_max, abs=1e-12)
+    clipped = clip.mix(low_thrust)
+    assert np.abs(clip.wrench(clipped.forces)[0, 2] - low_thrust[0, 2]) > 0.5  # the torque lost
+    fits = np.array([[20.0, 0.1, -0.2, 0.03]])
+    assert first.mix(fits).forces.tobytes() == clip.mix(fits).forces.tobytes()
+
+
+def test_the_attitude_first_mixer_scales_torques_that_cannot_fit_keeping_their_direction(quad):
+    first = Mixer(quad, "attitude")
+    f_max = quad.max_rotor_force
+    wrench = np.array([[20.0, 6.0, -3.0, 0.0]])  # l (f4 - f2) = 6 N m needs a 20 N spread > f_max
+    result = first.mix(wrench)
+    assert np.all(result.forces >= -1e-12) and np.all(result.forces <= f_max + 1e-12)
+    torque = first.wrench(result.forces)[0, 1:]
+    assert np.ptp(result.forces) == pytest.approx(f_max)
+    np.testing.assert_allclose(torque / np.linalg.norm(torque), wrench[0, 1:] / np.linalg.norm(wrench[0, 1:]),
+                               atol=1e-12)
+
+
+def test_the_mixer_mode_is_checked(quad):
+    from mjdmc.errors import ConfigError
+
+    with pytest.raises(ConfigError, match=r"^physics.mixer: expected one of \('clip', 'attitude'\), got 'tilt'$"):
+        Mixer(quad, "tilt")
+
+
+@pytest.mark.parametrize("mixer, keeps_torque", [("clip", False), ("attitude", True)])
+def test_in_mujoco_a_pitch_command_at_low_thrust_pitches_only_with_attitude_first(make_sim, mixer, keeps_torque):
+    """A hovering quad told to pitch at 6 rad/s^2 while cutting thrust to near zero (what the
+    separating rule's swaps command when an agent dives): MuJoCo's pitch acceleration over one control
+    period is the commanded one with attitude first, and about half of it with each rotor clipped (the
+    rotor that should slow down cannot go below 0 N: measured 3.2 rad/s^2)."""
+    sim = make_sim([(0.0, 0.0, 5.0, 0.0)], mixer=mixer)
+    before = sim.observe()
+    u = np.array([[6.0, 0.0, -19.5, 0.0]])  # u_x = pitch input [rad/s^2]; T = mg - 19.5 N (about 0.1 N)
+    sim.apply(u, before)
+    sim.advance()
+    after = sim.observe()
+    theta_ddot = (after.euler_rates[0, 1] - before.euler_rates[0, 1]) / sim.control_period
+    if keeps_torque:
+        assert theta_ddot == pytest.approx(6.0, rel=0.02)
+    else:
+        assert 0.0 < theta_ddot < 0.6 * 6.0
+
+
+def test_the_scenario_key_reaches_the_plant_and_bad_values_are_refused():
+    from mjdmc.errors import ConfigError
+    from mjdmc.run import simulate
+    from mjdmc.scenario import load_scenario
+
+    for plant in ("mujoco", "linear"):
+        scenario = load_scenario("thesis/case2", ['physics.mixer="attitude"', "duration=0.1", f'plant="{plant}"'])
+        assert scenario.mixer == "attitude"
+        assert simulate(scenario).simulation.actuation.mixer.mode == "attitude"
+    assert load_scenario("thesis/case2").mixer == "clip"
+    with pytest.raises(ConfigError, match=r"^physics.mixer: expected one of \('clip', 'attitude'\), got 'x'$"):
+        load_scenario("thesis/case2", ['physics.mixer="x"'])
+    with pytest.raises(ConfigError, match=r"^physics.mixer: expected a string"):
+        load_scenario("thesis/case2", ["physics.mixer=1"])

@@ -126,7 +126,7 @@ class MjdmcParallelEnv(ParallelEnv):
                                                      safety_radius=flown.avoidance.safety_radius))
         self.safety_distance = 2 * flown.avoidance.safety_radius
         self._plant = make_plant(flown.plant, scene, control_period=flown.control.sample_time,
-                                 safety_distance=self.safety_distance)
+                                 safety_distance=self.safety_distance, mixer=flown.mixer)
         self._dmc_team = DmcAgents(flown, scene, self._dmc) if len(self._dmc) else None
         self._states = self._plant.observe()
         self._count = 0

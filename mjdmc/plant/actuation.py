@@ -17,7 +17,7 @@ Here they become a body wrench and rotor forces:
    being the Coriolis term C(eta, eta_dot) eta_dot mapped to the body frame
    (optional, on by default);
 3. T = mg + T_bar;
-4. the mixer, with clipping to [0, f_max].
+4. the mixer (`mjdmc.plant.mixer`: each force clipped to [0, f_max], or attitude first).
 """
 
 from __future__ import annotations
@@ -52,9 +52,9 @@ def euler_to_body_dot(euler: np.ndarray, euler_rates: np.ndarray) -> np.ndarray:
 class Actuation:
     """Maps (N, 4) axis inputs to (N, 4) rotor forces for one quad type."""
 
-    def __init__(self, quad: QuadParams, coriolis: bool = True):
+    def __init__(self, quad: QuadParams, coriolis: bool = True, mixer: str = "clip"):
         self.quad = quad
-        self.mixer = Mixer(quad)
+        self.mixer = Mixer(quad, mixer)
         self.coriolis = coriolis
 
     def body_wrench(self, axis_inputs: np.ndarray, states: AgentStates) -> np.ndarray:

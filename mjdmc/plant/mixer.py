@@ -8,7 +8,19 @@ actuator gears, so it follows `models/quad.xml` exactly:
     tau_theta = sum_i -x_i f_i        = l (f3 - f1)
     tau_psi   = sum_i  c_i f_i        = c (-f1 + f2 - f3 + f4)
 
-Forces outside [0, f_max] are clipped and counted.
+Rotor forces must lie in [0, f_max]; a wrench whose forces do not is met in one of two
+ways (`Mixer(quad, mode)`, scenario key `physics.mixer`):
+
+* ``"clip"`` (default): each force is clipped to [0, f_max] on its own.  At a low
+  thrust command this loses the torques (no rotor can push below 0), so the
+  attitude runs free while the thrust is low.
+* ``"attitude"`` (ours, the "attitude first" allocation of flight stacks such as
+  PX4's mixer): the torques are kept exactly and the collective thrust is moved
+  to the nearest value at which all four forces fit; only when the torques'
+  spread of forces exceeds f_max are the torques scaled down (keeping their
+  direction) and the collective centred.  Thrust, not attitude, gives way.
+
+Either way forces that differ from the requested ones are counted as saturated.
 """
 
 from __future__ import annotations
@@ -17,6 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from mjdmc.errors import ConfigError
 from mjdmc.plant.quad import QuadParams
 
 
@@ -35,10 +48,16 @@ class MixResult:
     saturated: np.ndarray
 
 
-class Mixer:
-    """Inverts the allocation matrix of one quad type."""
+MIXERS = ("clip", "attitude")
 
-    def __init__(self, quad: QuadParams):
+
+class Mixer:
+    """Inverts the allocation matrix of one quad type; `mode` is one of MIXERS."""
+
+    def __init__(self, quad: QuadParams, mode: str = "clip"):
+        if mode not in MIXERS:
+            raise ConfigError(f"physics.mixer: expected one of {MIXERS}, got {mode!r}")
+        self.mode = mode
         pos = quad.rotor_positions
         self.allocation = np.vstack([np.ones(4), pos[:, 1], -pos[:, 0], quad.drag_ratio])
         self._inverse_t = np.linalg.inv(self.allocation).T
@@ -49,7 +68,23 @@ class Mixer:
         return forces @ self.allocation.T
 
     def mix(self, wrench: np.ndarray) -> MixResult:
-        """(N, 4) body wrench -> rotor forces clipped to [0, f_max]."""
+        """(N, 4) body wrench -> rotor forces in [0, f_max] (clipped, or attitude first)."""
         requested = wrench @ self._inverse_t
-        forces = np.clip(requested, 0.0, self.max_force)
+        if self.mode == "clip":
+            forces = np.clip(requested, 0.0, self.max_force)
+        else:
+            forces = self._attitude_first(requested)
         return MixResult(forces=forces, requested=requested, saturated=forces != requested)
+
+    def _attitude_first(self, requested: np.ndarray) -> np.ndarray:
+        """Forces with the torques of `requested` (N, 4) kept (scaled down only when their spread
+        exceeds f_max) and the collective share moved to the nearest that fits [0, f_max]."""
+        if not ((requested < 0.0) | (requested > self.max_force)).any():
+            return requested.copy()
+        collective = requested.mean(axis=1, keepdims=True)  # the thrust's share per rotor (allocation row 1)
+        torque = requested - collective  # each rotor's part of the torques (sums to 0)
+        spread = torque.max(axis=1, keepdims=True) - torque.min(axis=1, keepdims=True)
+        torque = torque * np.minimum(1.0, self.max_force / np.maximum(spread, np.finfo(float).tiny))
+        low, high = -torque.min(axis=1, keepdims=True), self.max_force - torque.max(axis=1, keepdims=True)
+        # the clip only removes rounding (low <= high by construction)
+        return np.clip(torque + np.clip(collective, low, high), 0.0, self.max_force)

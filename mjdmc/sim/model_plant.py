@@ -47,7 +47,8 @@ class ModelPlant:
 
     has_ground = False
 
-    def __init__(self, scene: Scene, kind: str, control_period: float = 0.05, safety_distance: float = 1.5):
+    def __init__(self, scene: Scene, kind: str, control_period: float = 0.05, safety_distance: float = 1.5,
+                 mixer: str = "clip"):
         self.scene = scene
         self.kind = kind
         self.control_period = control_period
@@ -56,7 +57,7 @@ class ModelPlant:
         quad = scene.quad
         self.model = thesis_model(kind, quad.mass, quad.gravity, self.timestep)
         self.state = initial_state(scene.starts)
-        self.actuation = Actuation(quad)
+        self.actuation = Actuation(quad, mixer=mixer)  # the rotor forces reported (the models take the inputs)
         self.contacts = NoContacts()
         self.distances = DistanceMonitor(scene, safety_distance)
         self.saturated_rotor_commands = 0

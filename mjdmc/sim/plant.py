@@ -69,10 +69,12 @@ class Plant(Protocol):
         ...
 
 
-def make_plant(kind: str, scene: Scene, control_period: float = 0.05, safety_distance: float = 1.5) -> Plant:
-    """The plant `kind` for `scene`, stepping `control_period` [s], watching `safety_distance` (2 r_s) [m]."""
+def make_plant(kind: str, scene: Scene, control_period: float = 0.05, safety_distance: float = 1.5,
+               mixer: str = "clip") -> Plant:
+    """The plant `kind` for `scene`, stepping `control_period` [s], watching `safety_distance` (2 r_s) [m],
+    its rotor forces from the `mixer` mode (`mjdmc.plant.mixer`; the thesis' models only report them)."""
     if kind == "mujoco":
-        return Simulation(scene, control_period=control_period, safety_distance=safety_distance)
+        return Simulation(scene, control_period=control_period, safety_distance=safety_distance, mixer=mixer)
     if kind in PLANTS:
-        return ModelPlant(scene, kind, control_period=control_period, safety_distance=safety_distance)
+        return ModelPlant(scene, kind, control_period=control_period, safety_distance=safety_distance, mixer=mixer)
     raise ConfigError(f"plant: expected one of {PLANTS}, got {kind!r}")

@@ -46,12 +46,12 @@ class Simulation:
     has_ground = True
 
     def __init__(self, scene: Scene, control_period: float = 0.05, coriolis: bool = True,
-                 safety_distance: float = 1.5):
+                 safety_distance: float = 1.5, mixer: str = "clip"):
         self.scene = scene
         self.control_period = control_period
         self.substeps = substeps_per_period(control_period, scene.model.opt.timestep)
         self.reader = StateReader(scene)
-        self.actuation = Actuation(scene.quad, coriolis=coriolis)
+        self.actuation = Actuation(scene.quad, coriolis=coriolis, mixer=mixer)
         self.contacts = ContactMonitor(scene)
         self.distances = DistanceMonitor(scene, safety_distance)
         self.saturated_rotor_commands = 0
