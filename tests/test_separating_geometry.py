@@ -185,3 +185,52 @@ def test_sensing_range_counts_every_axis():
     for gap in ([0.0, 9.5, 3.5], [9.5, 0.0, 3.5], [3.5, 9.5, 0.0]):
         positions = np.array([[0.0, 0.0, 5.0], np.add([0.0, 0.0, 5.0], gap)])
         assert len(_rule().rows(knowledge(positions, plans, sensing_range=100.0))) == 0, gap
+
+
+def test_the_tightening_floor_stops_at_half_the_margin():
+    """With a steep tightening (1 cm per step) the floor reaches its cap margin / 2 within the horizon:
+    plans 1.52 m apart get b = r_s + 0.05 m at the late steps, not more (expected_buffer's formula)."""
+    from test_separating import expected_buffer
+
+    apart = 1.52
+    plans = np.array([np.tile([[0.0], [0.0], [5.0]], 30), np.tile([[apart], [0.0], [5.0]], 30)])
+    rows = _rule(margin=0.1, tightening=0.01).rows(knowledge(plans[:, :, 0], plans))
+    mine = rows.agent == 0
+    buffer = rows.lower[mine] / np.linalg.norm(rows.weights[mine], axis=1) + apart / 2
+    expected = expected_buffer(apart / 2, margin=0.1, tightening=0.01)
+    np.testing.assert_allclose(buffer, expected, atol=1e-12)
+    assert expected.max() == pytest.approx(0.75 + 0.05)  # the cap binds at the late steps
+
+
+@pytest.mark.parametrize("closest, expected", [(3.6, True), (3.75, False)])
+def test_a_pair_gets_planes_once_its_plans_come_within_2_r_s_plus_margin_plus_conflict(closest, expected):
+    """On demand: 2 (r_s + margin) + conflict = 2 (0.75 + 0.1) + 2 = 3.7 m (no reserve) decides."""
+    plans = _still([[0.0, 0.0, 5.0], [closest, 0.0, 5.0]])
+    rows = _rule(margin=0.1, conflict=2.0).rows(knowledge(plans[:, :, 0], plans))
+    assert (len(rows) > 0) == expected
+
+
+def test_the_fallback_normal_points_along_any_nonzero_gap_however_short():
+    gap_now = np.array([[0.0, 0.3, 0.4], [1e-6, 0.0, 0.0]])
+    normal = _fallback_direction(gap_now, np.array([1, 1]), np.array([0, 0]))
+    np.testing.assert_allclose(normal, [[0.0, 0.6, 0.8], [1.0, 0.0, 0.0]], atol=1e-12)
+
+
+def test_a_plan_that_moves_in_its_first_step_only_is_not_stuck():
+    """The motion of a plan over its first second is measured from its first step on: a pair of which one
+    plan jumps 0.5 m away after its first step and holds there is moving, not deadlocked."""
+    rule = _rule(deadlock_time=0.2)
+    plans = _still([[0.0, 0.0, 5.0], [1.6, 0.0, 5.0]])
+    plans[0, 0, 1:] -= 0.5
+    assert sum(rule.rows(knowledge(plans[:, :, 0], plans, time=0.05 * s)).deadlocks.sum() for s in range(20)) == 0
+
+
+def test_a_plan_through_an_obstacles_centre_gets_the_upward_tangent_plane():
+    """Where the plan passes through the centre the direction is undefined: the plane is the one on top
+    (normal +z), unit length like every other row's normal."""
+    centre, radius = np.array([[0.0, 0.0, 5.0]]), np.array([1.0])
+    plan = _still([[0.0, 0.0, 5.0]])
+    rows = _rule().rows(knowledge(np.array([[0.0, 0.0, 9.0]]), plan, centers=centre, radii=radius))
+    assert len(rows) > 0
+    np.testing.assert_allclose(rows.weights / np.linalg.norm(rows.weights, axis=1)[:, None],
+                               np.tile([0.0, 0.0, 1.0], (len(rows), 1)), atol=1e-12)
