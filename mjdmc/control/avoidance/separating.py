@@ -219,10 +219,10 @@ class Separating:
         e = np.flatnonzero(near)
         receiver, sender = inbox.receiver[e], inbox.sender[e]
         i = agents[receiver]
-        mine, theirs = own[receiver], _aligned(inbox.prediction[e], inbox.stamp[e], knowledge.time, self.dt, steps)
+        mine, theirs = own[receiver], _aligned(inbox.prediction, e, inbox.stamp[e], knowledge.time, self.dt, steps)
         deadlocks = self._update_deadlocks(knowledge.agents, receiver, sender, distance[e], mine, theirs)
         gap = mine - theirs
-        length = np.sqrt(np.sum(gap * gap, axis=1))  # (E, K)
+        length = np.sqrt(_dot3(gap, gap))  # (E, K)
         # on demand (Luis et al. 2020): only pairs whose plans come within the conflict distance
         conflict = np.flatnonzero(length.min(axis=1) <= 2 * (self.r_s + self.margin) + self.conflict
                                   + 2 * (radius[receiver] - self.r_s))  # (the reserves; this rounding flew the docs)
@@ -235,8 +235,8 @@ class Separating:
         if len(turned):
             normal[turned] = self._turn(normal[turned], length[turned])
         midpoint = 0.5 * (mine + theirs)
-        along = 0.5 * np.sum(normal * gap, axis=1)  # n . (P_i - m)
-        bound = np.sum(normal * midpoint, axis=1) + _buffer(along, radius[receiver][:, None], self.margin, self.floor)
+        along = 0.5 * _dot3(normal, gap)  # n . (P_i - m)
+        bound = _dot3(normal, midpoint) + _buffer(along, radius[receiver][:, None], self.margin, self.floor)
         E = len(e)
         weights = (normal * self.stiffness).transpose(0, 2, 1).reshape(E * K, 3)
         step = np.tile(steps, E)
@@ -299,8 +299,16 @@ class Separating:
                           step, (bound * self.stiffness).reshape(-1), np.full(F * K, np.inf))
 
 
-def _aligned(plans: np.ndarray, stamps: np.ndarray, now: float, dt: float, steps: np.ndarray) -> np.ndarray:
-    """(E, 3, K) the received plans (E, 3, n_p) at the times now + k dt of the 1-based `steps` (K,).
+def _dot3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(E, K) the dot products over axis 1 of (E, 3, K) arrays, added in np.sum's order (x + y) + z
+    without its reduction machinery (bit for bit np.sum(a * b, axis=1))."""
+    return a[:, 0] * b[:, 0] + a[:, 1] * b[:, 1] + a[:, 2] * b[:, 2]
+
+
+def _aligned(all_plans: np.ndarray, which: np.ndarray, stamps: np.ndarray, now: float, dt: float,
+             steps: np.ndarray) -> np.ndarray:
+    """(E, 3, K) the received plans all_plans[which] (E, 3, n_p) at the times now + k dt of the 1-based
+    `steps` (K,) (only those steps are copied out of the inbox).
 
     A plan sent at `stamp` holds the positions at stamp + (q + 1) dt (q = 0 .. n_p - 1); one that is
     a periods old (a delayed message, or the last one kept after losses) is read a steps further
@@ -308,9 +316,9 @@ def _aligned(plans: np.ndarray, stamps: np.ndarray, now: float, dt: float, steps
     are read as they are."""
     age = np.maximum(np.rint((now - stamps) / dt).astype(int), 0)  # (E,) whole control periods
     if not age.any():
-        return plans[:, :, steps - 1]
-    index = np.minimum(steps[None, :] - 1 + age[:, None], plans.shape[2] - 1)  # (E, K)
-    return plans[np.arange(len(plans))[:, None], :, index].transpose(0, 2, 1)
+        return np.take(np.take(all_plans, which, axis=0), steps - 1, axis=2)  # (np.take: faster than [ ])
+    index = np.minimum(steps[None, :] - 1 + age[:, None], all_plans.shape[2] - 1)  # (E, K)
+    return all_plans[which[:, None], :, index].transpose(0, 2, 1)
 
 
 def _rotate_about_z(normal: np.ndarray, cos: np.ndarray, sin: np.ndarray) -> np.ndarray:

@@ -156,14 +156,16 @@ def _coupled_groups(agents: np.ndarray, rows: OutputRows, G: np.ndarray, H: np.n
     inactive rows to `row_capacity`; one group per capacity."""
     n_u = G.shape[2]
     n = 3 * n_u
-    mine = np.flatnonzero(np.isin(rows.agent, agents))
+    of_agents = np.zeros(max(int(rows.agent.max()), int(agents.max())) + 1, dtype=bool)
+    of_agents[agents] = True
+    mine = np.flatnonzero(of_agents[rows.agent])  # the rows of `agents` (np.isin without its sort)
     mine = mine[np.argsort(rows.agent[mine], kind="stable")]
     counts = rows.last[mine] - rows.first[mine] + 1
     which = np.repeat(mine, counts)  # one entry per (row, step)
     step = rows.first[which] - 1 + np.arange(len(which)) - np.repeat(np.cumsum(counts) - counts, counts)
     owner = rows.agent[which]
     w = rows.weights[which]  # (T, 3)
-    C = np.concatenate([w[:, [a]] * G[a, step] for a in range(3)], axis=1)  # (T, 3 n_u)
+    C = (w[:, :, None] * G[np.arange(3)[None, :], step[:, None]]).reshape(len(which), n)  # (T, 3 n_u): axis-major
     f = free[owner, :3, step]  # (T, 3)
     offset = w[:, 0] * f[:, 0] + w[:, 1] * f[:, 1] + w[:, 2] * f[:, 2]
     low, high = rows.lower[which] - offset, rows.upper[which] - offset
