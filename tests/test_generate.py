@@ -81,7 +81,9 @@ def test_the_shipped_swarm_scenarios_are_the_generators_output(path):
     kind = next(k for k in KINDS if path.stem.startswith(k))
     n = len(tree["agents"])
     assert path.read_text() == to_toml(scenario_tree(Options(kind, n)))
-    assert load_scenario(f"swarm/{path.stem}").name == path.stem  # shipped: found by name
+    shipped = load_scenario(f"swarm/{path.stem}")
+    assert shipped.name == path.stem  # shipped: found by name
+    assert shipped.mixer == "attitude" and shipped.control.tilt_limit == 0.3  # how the separating rule flies
 
 
 def test_the_command_writes_a_scenario_and_rejects_bad_input(tmp_path, capsys):

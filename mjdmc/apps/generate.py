@@ -32,7 +32,9 @@ thesis' agents start, and sends each to an absolute goal (`[formation] shape
   wider square of "box").
 
 The scenario flies the separating rule with range sensing and the tilt
-rows (`DEFAULT_SETTINGS`); `--method none` writes the same scenario without
+rows, on the attitude-first mixer (`physics.mixer = "attitude"`, which keeps
+the torques when a diving agent cuts its thrust: docs/avoidance.md, "Tilt
+beyond the tilt rows") (`DEFAULT_SETTINGS`); `--method none` writes the same scenario without
 avoidance; `--solver` sets `control.solver`, the QP backend of the
 per-axis problems (the coupled x-y-z problems of the separating rule have
 their own, `control.coupled_solver`, DAQP by default: docs/avoidance.md,
@@ -58,7 +60,7 @@ GENERATED = "generated: mjdmc generate"  # how a generated file's description st
 #: the description line of a generated file: `mjdmc generate` replaces only such files
 GENERATED_MARK = f'description = "{GENERATED}'
 #: what every generated scenario sets (docs/avoidance.md: the separating rule's defaults)
-DEFAULT_SETTINGS = {"tilt_limit": 0.3, "sensing_range": 12.0}
+DEFAULT_SETTINGS = {"tilt_limit": 0.3, "sensing_range": 12.0, "mixer": "attitude"}
 #: Luis et al. (2020): 30 agents in 18 m^3 with r_min = 0.3 m; our 2 r_s = 1.5 m
 ANCHOR_VOLUME_PER_AGENT = 18.0 / 30 * (1.5 / 0.3) ** 3  # [m^3]
 MIN_SPACING = 2.5  # [m] between starts and between goals: more than the separating rule's deadlock distance
@@ -210,6 +212,8 @@ def scenario_tree(o: Options) -> dict:
         "description": f"{GENERATED} {o.kind} --agents {n} --seed {o.seed} (mjdmc.apps.generate)",
         "duration": o.duration or float(10 * np.ceil((travel / 0.8 + 30) / 10)),
         "seed": o.seed,
+        # torques kept at low thrust: without it the swaps tilt beyond their tilt rows (docs/avoidance.md)
+        "physics": {"mixer": DEFAULT_SETTINGS["mixer"]},
         "control": {"tilt_limit": DEFAULT_SETTINGS["tilt_limit"], **({"solver": o.solver} if o.solver else {})},
         "formation": {"shape": "goals", "goals": [[round(float(v), 3) for v in g] for g in goals]},
         "topology": {"adjacency": ring.tolist()},
