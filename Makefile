@@ -26,7 +26,7 @@ reproduce: $(STAMP)
 swarm-report: $(STAMP)
 	$(BIN)/mjdmc campaign-report tools/swarm_grid.toml --out out/swarm --doc docs/swarm.md
 
-# the short grid (the separating rule, thesis geometries and N = 8, 16 swaps and boxes, 10 seeds, MuJoCo)
+# the short grid (the separating rule, thesis geometries and N = 8, 16 swaps and boxes, 10 seeds, MuJoCo and the linear model)
 swarm-report-short: $(STAMP)
 	$(BIN)/mjdmc campaign-report tools/swarm_grid_short.toml --out out/swarm_short --doc docs/swarm.md --jobs 2
 
