@@ -234,3 +234,11 @@ def test_a_plan_through_an_obstacles_centre_gets_the_upward_tangent_plane():
     assert len(rows) > 0
     np.testing.assert_allclose(rows.weights / np.linalg.norm(rows.weights, axis=1)[:, None],
                                np.tile([0.0, 0.0, 1.0], (len(rows), 1)), atol=1e-12)
+
+
+@pytest.mark.parametrize("key", ["steps", "drift_steps"])
+def test_zero_is_a_valid_step_count_and_a_negative_one_is_refused(key):
+    """0 means the whole horizon (steps) or no drift term (drift_steps): accepted; -1 is a one-line error."""
+    AvoidanceConfig("separating", params={key: 0}).validate(2)
+    with pytest.raises(ConfigError, match=rf"^avoidance.params.{key}: expected an integer >= 0"):
+        AvoidanceConfig("separating", params={key: -1}).validate(2)
