@@ -190,7 +190,9 @@ def _solve_barrier(batch: MoveBatch, slots, settings: KernelSettings) -> BatchSo
 
     iterations = out.newton_iterations
     done = np.zeros(batch.size, dtype=bool)
-    with np.errstate(divide="ignore", invalid="ignore"):
+    # a vanishing step component makes to_up / step overflow to inf in the step-length limit, which
+    # is then the right answer (no limit); the log barrier's log(0) and 0 / 0 are handled likewise
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         f0 = cost(x)
         for it in range(1, settings.max_newton + 1):
             iterations[~done] = it
