@@ -242,3 +242,11 @@ def test_zero_is_a_valid_step_count_and_a_negative_one_is_refused(key):
     AvoidanceConfig("separating", params={key: 0}).validate(2)
     with pytest.raises(ConfigError, match=rf"^avoidance.params.{key}: expected an integer >= 0"):
         AvoidanceConfig("separating", params={key: -1}).validate(2)
+
+
+def test_the_deadlock_probe_looks_one_second_ahead_including_a_step_at_exactly_one_second():
+    """With every step sampled (step_growth 0), step 20 (20 x 0.05 s = 1 s) is the probe, and the
+    plan may move deadlock_speed x 19 steps x 0.05 s = 0.19 m by then and still count as stuck."""
+    rule = _rule(step_growth=0.0)
+    assert rule.steps[rule.probe] == 20
+    assert rule.slow == pytest.approx(0.2 * 19 * 0.05)
