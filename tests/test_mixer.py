@@ -212,3 +212,13 @@ def test_the_scenario_key_reaches_the_plant_and_bad_values_are_refused():
         load_scenario("thesis/case2", ['physics.mixer="x"'])
     with pytest.raises(ConfigError, match=r"^physics.mixer: expected a string"):
         load_scenario("thesis/case2", ["physics.mixer=1"])
+
+
+def test_attitude_first_leaves_a_quad_whose_forces_fit_alone_whatever_the_others_do(quad):
+    first = Mixer(quad, "attitude")
+    # the second: forces from about 0 to 15 N, where (f - mean) + mean is not f in floating point
+    fits = np.array([[20.0, 0.1, -0.2, 0.03], [22.74831826, 2.97367876, 2.80338159, 0.0644503]])
+    alone = first.mix(fits)
+    mixed = first.mix(np.vstack([fits, [[0.5, 0.0, 1.5, 0.02]]]))  # a third quad diving with a pitch torque
+    assert mixed.forces[:2].tobytes() == alone.forces.tobytes() == (fits @ first._inverse_t).tobytes()
+    assert not mixed.saturated[:2].any() and mixed.saturated[2].any()

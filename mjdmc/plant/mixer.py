@@ -78,13 +78,18 @@ class Mixer:
 
     def _attitude_first(self, requested: np.ndarray) -> np.ndarray:
         """Forces with the torques of `requested` (N, 4) kept (scaled down only when their spread
-        exceeds f_max) and the collective share moved to the nearest that fits [0, f_max]."""
-        if not ((requested < 0.0) | (requested > self.max_force)).any():
-            return requested.copy()
-        collective = requested.mean(axis=1, keepdims=True)  # the thrust's share per rotor (allocation row 1)
-        torque = requested - collective  # each rotor's part of the torques (sums to 0)
+        exceeds f_max) and the collective share moved to the nearest that fits [0, f_max]; a quad
+        whose forces fit keeps them exactly (whatever the others do)."""
+        forces = requested.copy()
+        out = np.flatnonzero(((requested < 0.0) | (requested > self.max_force)).any(axis=1))
+        if not len(out):
+            return forces
+        wanted = requested[out]
+        collective = wanted.mean(axis=1, keepdims=True)  # the thrust's share per rotor (allocation row 1)
+        torque = wanted - collective  # each rotor's part of the torques (sums to 0)
         spread = torque.max(axis=1, keepdims=True) - torque.min(axis=1, keepdims=True)
         torque = torque * np.minimum(1.0, self.max_force / np.maximum(spread, np.finfo(float).tiny))
         low, high = -torque.min(axis=1, keepdims=True), self.max_force - torque.max(axis=1, keepdims=True)
         # the clip only removes rounding (low <= high by construction)
-        return np.clip(torque + np.clip(collective, low, high), 0.0, self.max_force)
+        forces[out] = np.clip(torque + np.clip(collective, low, high), 0.0, self.max_force)
+        return forces
