@@ -115,9 +115,9 @@ from mjdmc.control.multiagent.team import dmc_controller  # noqa: F401  (registe
 from mjdmc.control.protocol import controller_factory
 from mjdmc.errors import ConfigError
 from mjdmc.faults import Fault, validate_faults
+from mjdmc.plant.mixer import check_mixer
 from mjdmc.plant.scene import Obstacle
 from mjdmc.resources import resolve_scenario
-from mjdmc.plant.mixer import MIXERS
 from mjdmc.sim.aerodynamics import AeroConfig
 from mjdmc.sim.loop import whole_periods
 from mjdmc.sim.plant import PLANTS
@@ -512,9 +512,7 @@ def scenario_from_tree(tree: dict) -> Scenario:
     limits = ControlLimits(torque=float(ctl.pop("torque_limit", 12.0)), thrust=float(ctl.pop("thrust_limit", 20.0)))
     control = DmcConfig(limits=limits, **ctl)
     timestep = float(tree.get("physics", {}).get("timestep", 0.002))
-    mixer = tree.get("physics", {}).get("mixer", "clip")
-    if mixer not in MIXERS:
-        raise ConfigError(f"physics.mixer: expected one of {MIXERS}, got {mixer!r}")
+    mixer = check_mixer(tree.get("physics", {}).get("mixer", "clip"))
     _check_timing(float(tree["duration"]), timestep, control.sample_time, n)
     form = dict(tree.get("formation", {}))
     for key in ("offsets", "goals"):

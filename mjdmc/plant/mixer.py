@@ -51,13 +51,18 @@ class MixResult:
 MIXERS = ("clip", "attitude")
 
 
+def check_mixer(mode) -> str:
+    """`mode` if it is one of MIXERS, else a one-line ConfigError naming `physics.mixer`."""
+    if mode not in MIXERS:
+        raise ConfigError(f"physics.mixer: expected one of {MIXERS}, got {mode!r}")
+    return mode
+
+
 class Mixer:
     """Inverts the allocation matrix of one quad type; `mode` is one of MIXERS."""
 
     def __init__(self, quad: QuadParams, mode: str = "clip"):
-        if mode not in MIXERS:
-            raise ConfigError(f"physics.mixer: expected one of {MIXERS}, got {mode!r}")
-        self.mode = mode
+        self.mode = check_mixer(mode)
         pos = quad.rotor_positions
         self.allocation = np.vstack([np.ones(4), pos[:, 1], -pos[:, 0], quad.drag_ratio])
         self._inverse_t = np.linalg.inv(self.allocation).T

@@ -72,10 +72,17 @@ class QpsolversBackend:
         self.solver = check_solver(solver)
 
     def solve(self, H, g, C, l, u, lb=None, ub=None) -> np.ndarray | None:
-        up, low = np.isfinite(u), np.isfinite(l)
-        G = np.vstack([C[up], -C[low]]) if (up.any() or low.any()) else None
-        h = np.concatenate([u[up], -l[low]]) if G is not None else None
+        G, h = _one_sided(C, l, u)
         return qpsolvers.solve_qp(H, g, G, h, lb=lb, ub=ub, solver=self.solver)
+
+
+def _one_sided(C: np.ndarray, l: np.ndarray, u: np.ndarray) -> tuple[np.ndarray | None, np.ndarray | None]:
+    """The finite sides of l <= C x <= u as G x <= h (the upper sides, then the lower ones negated),
+    or (None, None) when every side is infinite."""
+    up, low = np.isfinite(u), np.isfinite(l)
+    if not (up.any() or low.any()):
+        return None, None
+    return np.vstack([C[up], -C[low]]), np.concatenate([u[up], -l[low]])
 
 
 DAQP_INFINITY = 1e30  # the unbounded side of DAQP's rows, as qpsolvers gives it
@@ -92,10 +99,8 @@ class DaqpBackend:
         self._solve = daqp.solve
 
     def solve(self, H, g, C, l, u, lb=None, ub=None) -> np.ndarray | None:
-        up, low = np.isfinite(u), np.isfinite(l)
-        if up.any() or low.any():
-            A, upper = np.vstack([C[up], -C[low]]), np.concatenate([u[up], -l[low]])
-        else:
+        A, upper = _one_sided(C, l, u)
+        if A is None:
             A, upper = np.zeros((0, len(g))), np.zeros(0)
         if lb is not None or ub is not None:  # the box first, as DAQP's simple bounds
             n = len(g)
