@@ -9,7 +9,7 @@ import numpy as np
 from mjdmc.control.feedback.limits import ControlLimits
 from mjdmc.control.feedback.linear_model import AXES
 from mjdmc.control.multiagent.consensus import CONSENSUS_READINGS
-from mjdmc.control.optimization.kernel import INPUT_CONSTRAINT_MODES, KernelSettings, check_solver
+from mjdmc.control.optimization.kernel import COMPILED, INPUT_CONSTRAINT_MODES, KernelSettings, check_route
 from mjdmc.errors import ConfigError
 
 
@@ -50,13 +50,18 @@ class DmcConfig:
         setpoint_filter: alpha of (4.4), in [0, 1).
         barrier_weight: mu of (5.6).
         limits: whole-command bounds (Table 6.1).
-        solver: qpsolvers backend name of the per-axis problems (x, y, z, psi).
-        coupled_solver: qpsolvers backend name of the coupled x-y-z problems (a rule that couples the
-            axes: the separating rule, ours).  DAQP by default, not ProxSuite: on these problems
-            (6 variables, up to ~200 nearly parallel rows, Hessian eigenvalues 1e-3 to 1e2) ProxSuite's
-            answer depends in its last bits on where its buffers lie in memory, so the same run
-            flown in two processes parts (measured: 8 of 20 recorded problems; DAQP 0 of 20), and
-            DAQP flies the 16-agent swap about twice as fast (docs/avoidance.md, "Determinism").
+        solver: how the per-axis problems (x, y, z, psi) are solved: a qpsolvers backend name for the
+            NumPy kernel's QPs (proxqp, the default), or "compiled" (the kernel compiled with Numba,
+            its own QP and LP solvers: `mjdmc.control.optimization.compiled`, ours).
+        coupled_solver: the same for the coupled x-y-z problems (a rule that couples the axes: the
+            separating rule, ours).  By default "compiled" (ours) in the barrier mode with mu > 0, the
+            only mode it solves, and DAQP otherwise: on these problems (6 variables, a
+            few hundred nearly parallel rows) it returns the NumPy kernel's optimum (median relative
+            difference 3e-13 on the 16-agent swap's 3200 recorded problems) about seven times faster
+            (BENCHMARKS.md).  Of the qpsolvers backends DAQP, not ProxSuite: ProxSuite's answer
+            depends in its last bits on where its buffers lie in memory, so the same run flown in two
+            processes parts (measured: 8 of 20 recorded problems; DAQP 0 of 20; docs/avoidance.md,
+            "Determinism").
         input_constraint: "barrier" (5.6) or "hard" (plain-QP bounds).
         consensus: reading of (4.3), see `mjdmc.control.multiagent.consensus`.
         engine: "batched" (all agents stepped together, one kernel call per
@@ -81,7 +86,7 @@ class DmcConfig:
     barrier_weight: float = 1.0
     limits: ControlLimits = ControlLimits()
     solver: str = "proxqp"
-    coupled_solver: str = "daqp"
+    coupled_solver: str | None = None
     input_constraint: str = "barrier"
     consensus: str = "euler_step"
     engine: str = "batched"
@@ -112,9 +117,9 @@ class DmcConfig:
         if self.input_constraint not in INPUT_CONSTRAINT_MODES:
             raise ConfigError(f"control.input_constraint: expected one of {INPUT_CONSTRAINT_MODES}, "
                               f"got {self.input_constraint!r}")
-        check_solver(self.solver)
-        check_solver(self.coupled_solver, "control.coupled_solver")
-        KernelSettings(mode=self.input_constraint, barrier_weight=self.barrier_weight)  # validates mu
+        kernel = KernelSettings(mode=self.input_constraint, barrier_weight=self.barrier_weight)  # validates mu
+        check_route(self.solver, "control.solver", kernel)
+        check_route(self.coupled_route, "control.coupled_solver", kernel)
         if self.engine not in ENGINES:
             raise ConfigError(f"control.engine: expected one of {ENGINES}, got {self.engine!r}")
         if self.tilt_limit is not None and not (np.isfinite(self.tilt_limit) and 0 < self.tilt_limit < np.pi / 2):
@@ -124,6 +129,14 @@ class DmcConfig:
         for key, allowed in READINGS.items():
             if getattr(self, key) not in allowed:
                 raise ConfigError(f"control.{key}: expected one of {allowed}, got {getattr(self, key)!r}")
+
+    @property
+    def coupled_route(self) -> str:
+        """How the coupled problems are solved: `coupled_solver`, or when None (the default) the
+        compiled kernel in the barrier mode with mu > 0 (the only mode it solves) and DAQP otherwise."""
+        if self.coupled_solver is not None:
+            return self.coupled_solver
+        return COMPILED if self.input_constraint == "barrier" and self.barrier_weight > 0 else "daqp"
 
     @property
     def kernel(self) -> KernelSettings:

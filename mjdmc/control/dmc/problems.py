@@ -206,25 +206,35 @@ def _coupled_groups(agents: np.ndarray, rows: OutputRows, G: np.ndarray, H: np.n
     return groups
 
 
+def coupled_groups(agents: np.ndarray, rows: OutputRows, G: np.ndarray, H: np.ndarray, c: np.ndarray,
+                   lower: np.ndarray, upper: np.ndarray, free: np.ndarray, tilt: TiltRows | None,
+                   planned: np.ndarray | None) -> list[ProblemGroup]:
+    """The coupled problems of `agents` for the NumPy kernel: one group per row capacity
+    (`_coupled_groups`), each posed around the plan when `planned` is given (`_around`)."""
+    groups = _coupled_groups(agents, rows, G, H, c, lower, upper, free, tilt)
+    return groups if planned is None else [_around(g, planned) for g in groups]
+
+
 def move_problems(G: np.ndarray, H: np.ndarray, error: np.ndarray, free: np.ndarray, lower: np.ndarray,
                   upper: np.ndarray, rows: OutputRows | None, tilt: TiltRows | None = None,
-                  planned: np.ndarray | None = None) -> list[ProblemGroup]:
+                  planned: np.ndarray | None = None, coupled_builder=coupled_groups) -> list[ProblemGroup]:
     """The problem groups of A agents: G (4, n_p, n_u), H (4, n_u, n_u), error and free (A, 4, n_p),
     rate bounds lower, upper (A, 4), the rule's rows (or None), the tilt rows (or None); with
     `planned` (A, 4, n_u), the moves of each agent's shifted previous plan (du_2 .. du_nu, 0), every
     problem with rows is posed around it (`_around`), so that the kernel's first candidate start, zero,
-    is that plan."""
+    is that plan.  The coupled problems come from `coupled_builder` (same arguments as
+    `coupled_groups`; `mjdmc.control.dmc.coupled_assembly.compiled_coupled_groups` for the compiled kernel)."""
     A, n_p, n_u = len(error), G.shape[1], G.shape[2]
     # (A, 4, n_u): -G' e per axis, one small product per agent and axis (the same for any A)
     c = -np.matmul(error[:, :, None, :], G[None])[:, :, 0, :]
     alone = np.ones((A, 4), dtype=bool)  # (agent, axis) problems of their own
     constrained = None
-    groups = []
+    groups, coupled_problems = [], []
     if rows is not None and len(rows):
         coupling = (rows.weights != 0).sum(axis=1) > 1
         coupled = np.unique(rows.agent[coupling])
         if len(coupled):
-            groups += _coupled_groups(coupled, rows, G, H, c, lower, upper, free, tilt)
+            coupled_problems = coupled_builder(coupled, rows, G, H, c, lower, upper, free, tilt, planned)
             alone[coupled, :3] = False
         aligned = ~np.isin(rows.agent, coupled)
         if aligned.any():
@@ -259,6 +269,7 @@ def move_problems(G: np.ndarray, H: np.ndarray, error: np.ndarray, free: np.ndar
         alone[i_p, k_p] = False
     if planned is not None:
         groups = [_around(g, planned) for g in groups]
+    groups = coupled_problems + groups
     i_, k_ = np.nonzero(alone)
     if len(i_):
         one = np.ones((len(i_), n_u))

@@ -56,12 +56,12 @@ from mjdmc.control.avoidance.rules import sampled_steps
 from mjdmc.control.dmc.config import DmcConfig
 from mjdmc.control.dmc.design import DmcDesign
 from mjdmc.control.dmc.prediction import FreeResponses
-from mjdmc.control.dmc.problems import COUPLED, ProblemGroup, TiltRows, move_problems
+from mjdmc.control.dmc.problems import COUPLED, ProblemGroup, TiltRows, coupled_groups, move_problems
 from mjdmc.control.feedback.state_feedback import StateFeedback, axis_states, design_feedback
 from mjdmc.control.multiagent.consensus import consensus_update, validate_adjacency
 from mjdmc.control.multiagent.formation import FormationConfig
 from mjdmc.control.multiagent.network import Broadcasts, Inbox, Network
-from mjdmc.control.optimization.kernel import ProblemSlot, solve_moves
+from mjdmc.control.optimization.kernel import COMPILED, ProblemSlot, solve_moves
 from mjdmc.control.protocol import COUNTERS, StepTelemetry, register_controller
 from mjdmc.plant.quad import QuadParams
 from mjdmc.plant.state import AgentStates
@@ -118,6 +118,14 @@ class DmcTeam:
         #: cases without tilt rows keep posing them around du = 0, as before)
         self._around_plan = config.tilt_limit is not None or self._sends_prediction
         self._slots: dict[tuple[int, int], ProblemSlot] = {}
+        #: the coupled problems' assembly: in compiled code for the compiled kernel (one group; imports
+        #: Numba, and loads or compiles its functions here, not in the first control step)
+        self._coupled_builder = coupled_groups
+        if config.coupled_route == COMPILED:
+            from mjdmc.control.dmc.coupled_assembly import compiled_coupled_groups, warm_up
+
+            self._coupled_builder = compiled_coupled_groups
+            warm_up()
         self.problem_hook: ProblemHook | None = None
         #: what carries the messages from `broadcasts` to the inboxes: None, the network delivers every
         #: message at once; a `mjdmc.control.multiagent.channel.Channel` delays, loses and drops them
@@ -233,7 +241,8 @@ class DmcTeam:
         planned = None
         if self._around_plan:
             planned = np.concatenate([self._planned[agents], np.zeros((len(agents), 4, 1))], axis=2)
-        groups = move_problems(design.G_decision, design.hessian, error, free, lower, upper, rows, tilt, planned)
+        groups = move_problems(design.G_decision, design.hessian, error, free, lower, upper, rows, tilt, planned,
+                               self._coupled_builder)
         A = len(agents)
         moves = np.zeros((A, 4))
         own_time = np.zeros((A, 4))
@@ -242,7 +251,12 @@ class DmcTeam:
             t0 = time.perf_counter()
             if self.problem_hook is not None and group.batch.rows is not None:
                 self.problem_hook(group, agents)
-            solution = solve_moves(group.batch, _Slots(self, agents[group.agent], group.slot), self.kernel)
+            if (self.config.coupled_route if group.coupled else self.config.solver) == COMPILED:
+                from mjdmc.control.optimization.compiled import solve_moves_compiled  # (imports Numba)
+
+                solution = solve_moves_compiled(group.batch, self.kernel)
+            else:
+                solution = solve_moves(group.batch, _Slots(self, agents[group.agent], group.slot), self.kernel)
             a, k, planned = group.axis_moves(solution.moves)
             moves[a, k] = planned[:, 0]
             self._planned[agents[a], k] = planned[:, 1:]
@@ -319,7 +333,7 @@ class DmcTeam:
         key = (agent, slot)
         found = self._slots.get(key)
         if found is None:
-            solver = self.config.coupled_solver if slot == COUPLED else self.config.solver
+            solver = self.config.coupled_route if slot == COUPLED else self.config.solver
             found = self._slots[key] = ProblemSlot(solver)
         return found
 

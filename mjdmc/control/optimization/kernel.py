@@ -55,8 +55,12 @@ from mjdmc.control.optimization.relaxation import RelaxationLp
 from mjdmc.errors import ConfigError, SimulationError
 
 INPUT_CONSTRAINT_MODES = ("barrier", "hard")
+#: the route of `control.solver` / `control.coupled_solver` that solves the barrier mode compiled
+#: (`mjdmc.control.optimization.compiled`, ours) instead of through a qpsolvers backend
+COMPILED = "compiled"
 
-__all__ = ["INPUT_CONSTRAINT_MODES", "KernelSettings", "ProblemSlot", "check_solver", "solve_moves"]
+__all__ = ["COMPILED", "INPUT_CONSTRAINT_MODES", "KernelSettings", "ProblemSlot", "check_route", "check_solver",
+           "solve_moves"]
 
 
 @dataclass(frozen=True)
@@ -92,6 +96,17 @@ class KernelSettings:
                               f"got {self.mode!r}")
         if not (np.isfinite(self.barrier_weight) and self.barrier_weight >= 0):
             raise ConfigError(f"control.barrier_weight: expected a number >= 0, got {self.barrier_weight}")
+
+
+def check_route(name: str, key: str, settings: KernelSettings) -> str:
+    """`name` if it solves problems under `settings`: "compiled" (the barrier mode with mu > 0 only) or
+    an installed qpsolvers backend; else a one-line ConfigError naming `key`."""
+    if name != COMPILED:
+        return check_solver(name, key)
+    if settings.mode != "barrier" or not settings.barrier_weight > 0:
+        raise ConfigError(f"{key}: {COMPILED!r} solves the barrier mode with barrier_weight > 0 only, got "
+                          f"input_constraint={settings.mode!r}, barrier_weight={settings.barrier_weight}")
+    return name
 
 
 class ProblemSlot:

@@ -1,0 +1,630 @@
+"""The barrier kernel of `mjdmc.control.optimization.kernel` compiled with Numba (ours; route "compiled").
+
+The same method, step for step, as the NumPy kernel's barrier mode (the
+thesis' (5.6): damped Newton steps on J(du) = 1/2 du'H du + c'du -
+mu sum_q [ln(ub_q - du_q) + ln(du_q - lb_q)] under the output rows; phase 1,
+fraction-to-boundary rule, Armijo halving, the same stopping test, the same
+softening of infeasible rows by the least uniform relaxation and the same
+counters), with its two solvers replaced by compiled ones:
+
+* the QPs (the quadratic model of each Newton step under the rows, and the
+  phase-1 optimum of the quadratic cost under the rows) by the dual
+  active-set method of Goldfarb and Idnani (Math. Programming 27, 1983):
+  it starts at the unconstrained optimum, adds the most violated row
+  (violation over the row's norm) and drops rows to keep the multipliers
+  >= 0, each step from the equality-constrained KKT system of the active
+  rows (range space: H^-1 by Cholesky, (N'H^-1 N) solved afresh; the
+  active set never holds more rows than variables).  It returns the exact
+  optimum or reports the rows infeasible; it replaces the verified guesses
+  and DAQP of the NumPy route (the same optimum up to rounding);
+* the relaxation LP (min s s.t. low - s <= C du <= high + s, du in the
+  shrunk box, s >= 0) by a primal active-set method on the LP's inequality
+  form (projected steepest descent in the null space of the active rows,
+  rows scaled to unit norm, the first blocking row entering, the most
+  negative multiplier leaving), started at the phase-1 point with s its
+  worst violation; it replaces HiGHS (the same optimum s*, tested against
+  HiGHS in tests/test_compiled_kernel.py).
+
+Why: the coupled x-y-z problems of the separating rule (6 variables, a few
+hundred rows) took about 400 us each through NumPy's small-array calls,
+DAQP and HiGHS (BENCHMARKS.md); compiled, each problem is solved alone in a
+loop, so a problem's answer does not depend on the batch it is in.
+
+Only the barrier mode with mu > 0 is compiled (`control.coupled_solver =
+"compiled"` requires it: `kernel.check_route`).  Numba compiles on the first
+call (cached on disk, `cache=True`) without fast-math, so results are
+IEEE-deterministic on one machine.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from mjdmc.control.optimization.kernel import COMPILED, KernelSettings, check_route
+from mjdmc.control.optimization.problem import BatchSolution, MoveBatch, Rows
+from mjdmc.errors import SimulationError
+
+OPTIMAL, SOFTENED, INEXACT, LP_FAILED = 0, 1, 2, 3
+_STATUS = {OPTIMAL: "optimal", SOFTENED: "softened", INEXACT: "inexact"}
+
+QP_TOLERANCE = 1e-9  # a row counts as satisfied by a QP's solution within this [the row's unit]
+LP_TOLERANCE = 1e-11  # the LP's tolerance on its unit-norm direction and on its multipliers
+LP_ENTERING = 1e-9  # a row enters when the unit direction runs into it at least this fast (unit-norm rows)
+MAX_QP_STEPS = 200  # Goldfarb-Idnani steps at most (adds and drops), else reported failed
+MAX_LP_STEPS = 2000
+
+
+def solve_moves_compiled(batch: MoveBatch, settings: KernelSettings = KernelSettings()) -> BatchSolution:
+    """The B problems of `batch` through the compiled barrier kernel (the NumPy kernel's `solve_moves`
+    with the compiled QP and LP solvers)."""
+    check_route(COMPILED, "control.coupled_solver", settings)
+    B, n = batch.size, batch.n
+    if B == 0:
+        return BatchSolution.empty(0, n)
+    if not np.all(batch.lower < batch.upper):
+        b = int(np.flatnonzero(~(batch.lower < batch.upper).all(axis=1))[0])
+        raise SimulationError(f"move bounds are empty: lower {batch.lower[b]} >= upper {batch.upper[b]}")
+    if batch.rows is None:
+        C, low, high = np.zeros((B, 0, n)), np.zeros((B, 0)), np.zeros((B, 0))
+    else:
+        C, low, high = batch.rows.matrix, batch.rows.low, batch.rows.high
+    f = np.ascontiguousarray
+    moves, status, newton, qp_calls, relaxation = _solve_batch(
+        f(batch.hessian, dtype=float), f(batch.linear, dtype=float), f(batch.lower, dtype=float),
+        f(batch.upper, dtype=float), f(C, dtype=float), f(low, dtype=float), f(high, dtype=float),
+        float(settings.barrier_weight), float(settings.tolerance), int(settings.max_newton), float(settings.interior),
+        float(settings.fraction_to_boundary), float(settings.armijo), float(settings.feasibility),
+        float(settings.relaxation_threshold))
+    if (status == LP_FAILED).any():
+        raise SimulationError("least relaxation of the output constraints failed: the compiled LP did not converge")
+    return BatchSolution(moves, [_STATUS[int(s)] for s in status], newton.astype(int), qp_calls.astype(int),
+                         relaxation)
+
+
+def warm_up() -> None:
+    """Load (or, the first time on a machine, compile) the compiled kernel now: one tiny problem whose two
+    rows conflict, so that the QP, the relaxation LP and the Newton steps all run."""
+    n = 2
+    H, c = np.eye(n)[None], np.zeros((1, n))
+    C = np.array([[[1.0, 0.0], [1.0, 0.0]]])
+    low, high = np.array([[0.5, -np.inf]]), np.array([[np.inf, 0.4]])  # infeasible together: the LP
+    solve_moves_compiled(MoveBatch(H, c, -np.ones((1, n)), np.ones((1, n)), Rows(C, low, high)))
+
+
+# ----------------------------------------------------------------------------------------------------
+# small dense linear algebra
+
+
+@njit(cache=True)
+def _cholesky_inverse(H, out):
+    """out = H^-1 for a symmetric positive definite H (n, n); returns False if H is not."""
+    n = H.shape[0]
+    L = np.zeros((n, n))
+    for j in range(n):
+        s = H[j, j]
+        for k in range(j):
+            s -= L[j, k] * L[j, k]
+        if not s > 0.0:
+            return False
+        L[j, j] = np.sqrt(s)
+        for i in range(j + 1, n):
+            t = H[i, j]
+            for k in range(j):
+                t -= L[i, k] * L[j, k]
+            L[i, j] = t / L[j, j]
+    Linv = np.zeros((n, n))  # L^-1 (lower triangular)
+    for j in range(n):
+        Linv[j, j] = 1.0 / L[j, j]
+        for i in range(j + 1, n):
+            t = 0.0
+            for k in range(j, i):
+                t -= L[i, k] * Linv[k, j]
+            Linv[i, j] = t / L[i, i]
+    for i in range(n):  # H^-1 = L^-T L^-1
+        for j in range(i, n):
+            t = 0.0
+            for k in range(j, n):
+                t += Linv[k, i] * Linv[k, j]
+            out[i, j] = t
+            out[j, i] = t
+    return True
+
+
+@njit(cache=True)
+def _solve_small(M, b, q, x):
+    """x[:q] = M[:q, :q]^-1 b[:q] by Gaussian elimination with partial pivoting; False if singular."""
+    A = np.empty((q, q + 1))
+    for i in range(q):
+        for j in range(q):
+            A[i, j] = M[i, j]
+        A[i, q] = b[i]
+    for c in range(q):
+        p = c
+        for r in range(c + 1, q):
+            if abs(A[r, c]) > abs(A[p, c]):
+                p = r
+        if A[p, c] == 0.0:
+            return False
+        if p != c:
+            for j in range(q + 1):
+                t = A[c, j]
+                A[c, j] = A[p, j]
+                A[p, j] = t
+        for r in range(c + 1, q):
+            m = A[r, c] / A[c, c]
+            for j in range(c, q + 1):
+                A[r, j] -= m * A[c, j]
+    for i in range(q - 1, -1, -1):
+        t = A[i, q]
+        for j in range(i + 1, q):
+            t -= A[i, j] * x[j]
+        x[i] = t / A[i, i]
+    return True
+
+
+# ----------------------------------------------------------------------------------------------------
+# the QP: Goldfarb-Idnani
+
+
+@njit(cache=True)
+def _qp(Hinv, g, C, lo, hi, norms, active_rows, x):
+    """Goldfarb-Idnani for min 1/2 x'Hx + g'x s.t. lo <= C x <= hi over the rows `active_rows` (those
+    with a finite side); H^-1 given.  Writes the optimum to x; returns True, or False when the rows are
+    infeasible or the method stalls.  Constraint 2r is row r's lower side, 2r + 1 its upper side."""
+    n = g.shape[0]
+    for i in range(n):
+        t = 0.0
+        for j in range(n):
+            t -= Hinv[i, j] * g[j]
+        x[i] = t
+    A = np.empty(n, dtype=np.int64)  # the active constraints
+    u = np.zeros(n + 1)  # their multipliers (u[q]: the one being added)
+    q = 0
+    HN = np.zeros((n, n))  # H^-1 n_j of the active constraints (columns)
+    N = np.zeros((n, n))  # their normals (columns)
+    Hp = np.zeros(n)
+    z = np.zeros(n)
+    r = np.zeros(n)
+    M = np.zeros((n, n))
+    rhs = np.zeros(n)
+    a = np.zeros(n)
+    held = np.zeros(2 * C.shape[0], dtype=np.bool_)  # whether constraint 2r / 2r + 1 is active
+    steps = 0
+    while True:
+        # the most violated constraint (violation over the row's norm)
+        worst, p = -QP_TOLERANCE, -1
+        for k in range(active_rows.shape[0]):
+            row = active_rows[k]
+            v = 0.0
+            for j in range(n):
+                v += C[row, j] * x[j]
+            if lo[row] > -np.inf and v - lo[row] < -QP_TOLERANCE and not held[2 * row]:
+                s = (v - lo[row]) / norms[row]
+                if s < worst:
+                    worst, p = s, 2 * row
+            if hi[row] < np.inf and hi[row] - v < -QP_TOLERANCE and not held[2 * row + 1]:
+                s = (hi[row] - v) / norms[row]
+                if s < worst:
+                    worst, p = s, 2 * row + 1
+        if p < 0:
+            return True
+        sign = 1.0 if p % 2 == 0 else -1.0
+        row = p // 2
+        bound = lo[row] if p % 2 == 0 else -hi[row]
+        for j in range(n):
+            a[j] = sign * C[row, j]
+        u[q] = 0.0
+        while True:
+            steps += 1
+            if steps > MAX_QP_STEPS:
+                return False
+            for i in range(n):
+                t = 0.0
+                for j in range(n):
+                    t += Hinv[i, j] * a[j]
+                Hp[i] = t
+            if q > 0:  # r = (N'H^-1 N)^-1 N'H^-1 a, z = H^-1 a - H^-1 N r
+                for i in range(q):
+                    t = 0.0
+                    for j in range(n):
+                        t += N[j, i] * Hp[j]
+                    rhs[i] = t
+                    for k in range(q):
+                        t = 0.0
+                        for j in range(n):
+                            t += N[j, i] * HN[j, k]
+                        M[i, k] = t
+                if not _solve_small(M, rhs, q, r):
+                    return False
+            for i in range(n):
+                t = Hp[i]
+                for k in range(q):
+                    t -= HN[i, k] * r[k]
+                z[i] = t
+            t1, drop = np.inf, -1  # the partial step: the first active multiplier to reach 0
+            for k in range(q):
+                if r[k] > 0.0 and u[k] / r[k] < t1:
+                    t1, drop = u[k] / r[k], k
+            za, aHa = 0.0, 0.0
+            for j in range(n):
+                za += z[j] * a[j]
+                aHa += Hp[j] * a[j]
+            if q == n or za <= 1e-14 * aHa:  # a is (numerically) a combination of the active normals
+                if drop < 0:
+                    return False  # the rows are infeasible
+                for k in range(q):
+                    u[k] -= t1 * r[k]
+                u[q] += t1
+            else:
+                v = 0.0
+                for j in range(n):
+                    v += a[j] * x[j]
+                t2 = (bound - v) / za  # the full step, onto the constraint
+                t = t2 if t2 <= t1 else t1
+                for j in range(n):
+                    x[j] += t * z[j]
+                for k in range(q):
+                    u[k] -= t * r[k]
+                u[q] += t
+                if t2 <= t1:  # the constraint joins the active set
+                    A[q] = p
+                    held[p] = True
+                    for j in range(n):
+                        N[j, q] = a[j]
+                        HN[j, q] = Hp[j]
+                    q += 1
+                    u[q] = 0.0
+                    break
+            # drop the active constraint `drop` (its multiplier is 0) and try again
+            held[A[drop]] = False
+            for k in range(drop, q - 1):
+                A[k] = A[k + 1]
+                u[k] = u[k + 1]
+                for j in range(n):
+                    N[j, k] = N[j, k + 1]
+                    HN[j, k] = HN[j, k + 1]
+            u[q - 1] = u[q]
+            q -= 1
+
+
+# ----------------------------------------------------------------------------------------------------
+# the relaxation LP: primal active set on min s s.t. A z >= b, z = (du, s)
+
+
+@njit(cache=True)
+def _lp(C, lo, hi, active_rows, box_low, box_up, x0, x_out):
+    """min s over (du, s): lo - s <= C du <= hi + s, box_low <= du <= box_up, s >= 0, started at
+    du = x0 (inside the box).  Writes du to x_out; returns (s*, converged)."""
+    n = x0.shape[0]
+    nz = n + 1
+    m_rows = active_rows.shape[0]
+    total = 2 * m_rows + 2 * n + 1
+    Az = np.zeros((total, nz))
+    bz = np.zeros(total)
+    m = 0
+    for k in range(m_rows):  # C du + s >= lo;  -C du + s >= -hi (scaled to unit norm)
+        row = active_rows[k]
+        sq = 1.0
+        for j in range(n):
+            sq += C[row, j] * C[row, j]
+        scale = 1.0 / np.sqrt(sq)
+        if lo[row] > -np.inf:
+            for j in range(n):
+                Az[m, j] = C[row, j] * scale
+            Az[m, n] = scale
+            bz[m] = lo[row] * scale
+            m += 1
+        if hi[row] < np.inf:
+            for j in range(n):
+                Az[m, j] = -C[row, j] * scale
+            Az[m, n] = scale
+            bz[m] = -hi[row] * scale
+            m += 1
+    for j in range(n):  # the box
+        Az[m, j] = 1.0
+        bz[m] = box_low[j]
+        m += 1
+        Az[m, j] = -1.0
+        bz[m] = -box_up[j]
+        m += 1
+    Az[m, n] = 1.0  # s >= 0
+    m += 1
+    z = np.zeros(nz)
+    worst = 0.0
+    for j in range(n):
+        z[j] = min(max(x0[j], box_low[j]), box_up[j])
+    for i in range(m - 2 * n - 1):
+        v = bz[i]
+        for j in range(n):
+            v -= Az[i, j] * z[j]
+        v /= Az[i, n]  # the s that makes row i tight
+        if v > worst:
+            worst = v
+    z[n] = worst
+    W = np.empty(nz, dtype=np.int64)
+    q = 0
+    in_w = np.zeros(m, dtype=np.bool_)
+    Q = np.zeros((nz, nz))  # orthonormal basis of the active rows (columns), Gram-Schmidt
+    R = np.zeros((nz, nz))
+    d = np.zeros(nz)
+    cq = np.zeros(nz)
+    lam = np.zeros(nz)
+    for step in range(MAX_LP_STEPS):
+        # Q R = A_W' afresh
+        for k in range(q):
+            for i in range(nz):
+                Q[i, k] = Az[W[k], i]
+            for l in range(k):
+                t = 0.0
+                for i in range(nz):
+                    t += Q[i, l] * Q[i, k]
+                R[l, k] = t
+                for i in range(nz):
+                    Q[i, k] -= t * Q[i, l]
+            t = 0.0
+            for i in range(nz):
+                t += Q[i, k] * Q[i, k]
+            R[k, k] = np.sqrt(t)
+            for i in range(nz):
+                Q[i, k] /= R[k, k]
+        # d = -(I - Q Q') c, c = e_s
+        for k in range(q):
+            cq[k] = Q[n, k]
+        dn = 0.0
+        for i in range(nz):
+            t = -1.0 if i == n else 0.0
+            for k in range(q):
+                t += Q[i, k] * cq[k]
+            d[i] = t
+            dn += t * t
+        if q == nz or dn <= LP_TOLERANCE * LP_TOLERANCE:
+            # multipliers: R lam = Q' c
+            for k in range(q - 1, -1, -1):
+                t = cq[k]
+                for l in range(k + 1, q):
+                    t -= R[k, l] * lam[l]
+                lam[k] = t / R[k, k]
+            leave, most = -1, -LP_TOLERANCE
+            for k in range(q):
+                if lam[k] < most:
+                    most, leave = lam[k], k
+            if leave < 0:
+                for j in range(n):
+                    x_out[j] = z[j]
+                return max(z[n], 0.0), True
+            in_w[W[leave]] = False
+            for k in range(leave, q - 1):
+                W[k] = W[k + 1]
+            q -= 1
+            continue
+        # ratio test along the unit direction: the first row the step meets
+        dn = np.sqrt(dn)
+        for i in range(nz):
+            d[i] /= dn
+        alpha, enter = np.inf, -1
+        for i in range(m):
+            if in_w[i]:
+                continue
+            ad = 0.0
+            for j in range(nz):
+                ad += Az[i, j] * d[j]
+            if ad < -LP_ENTERING:
+                slack = -bz[i]
+                for j in range(nz):
+                    slack += Az[i, j] * z[j]
+                ratio = max(slack, 0.0) / -ad
+                if ratio < alpha:
+                    alpha, enter = ratio, i
+        if enter < 0:
+            return z[n], False  # unbounded: cannot happen with s >= 0 in the rows
+        for j in range(nz):
+            z[j] += alpha * d[j]
+        W[q] = enter
+        in_w[enter] = True
+        q += 1
+    return z[n], False
+
+
+# ----------------------------------------------------------------------------------------------------
+# the barrier method (kernel._solve_barrier, one problem at a time)
+
+
+@njit(cache=True)
+def _satisfied(C, lo, hi, active_rows, x, tolerance):
+    n = x.shape[0]
+    for k in range(active_rows.shape[0]):
+        row = active_rows[k]
+        v = 0.0
+        for j in range(n):
+            v += C[row, j] * x[j]
+        if v > hi[row] + tolerance or v < lo[row] - tolerance:
+            return False
+    return True
+
+
+@njit(cache=True)
+def _cost(H, c, lower, upper, x, mu):
+    n = x.shape[0]
+    quad, lin, barrier = 0.0, 0.0, 0.0
+    for i in range(n):
+        t = 0.0
+        for j in range(n):
+            t += H[i, j] * x[j]
+        quad += x[i] * t
+        lin += c[i] * x[i]
+        barrier += np.log(upper[i] - x[i]) + np.log(x[i] - lower[i])
+    return 0.5 * quad + lin - mu * barrier
+
+
+@njit(cache=True)
+def _solve_one(H, c, lower, upper, C, lo, hi, mu, tol, max_newton, interior, ftb, armijo, feasibility, threshold,
+               x, counters):
+    """One barrier problem; writes the moves to x and counters = (status, newton, qp calls); returns s*."""
+    n = c.shape[0]
+    relaxation = 0.0
+    status = OPTIMAL
+    qp_calls = 0
+    # the rows that can bind: a finite side that some point of the box violates (a row that every point
+    # of the box satisfies is redundant for the barrier problem, whose iterates stay inside the box)
+    active = np.empty(C.shape[0], dtype=np.int64)
+    m = 0
+    norms = np.ones(C.shape[0])
+    for row in range(C.shape[0]):
+        if lo[row] == -np.inf and hi[row] == np.inf:
+            continue
+        t, least, most = 0.0, 0.0, 0.0
+        for j in range(n):
+            t += C[row, j] * C[row, j]
+            a, b = C[row, j] * lower[j], C[row, j] * upper[j]
+            least += min(a, b)
+            most += max(a, b)
+        if least >= lo[row] and most <= hi[row]:
+            continue
+        active[m] = row
+        m += 1
+        norms[row] = np.sqrt(t) if t > 0.0 else 1.0
+    active_rows = active[:m]
+    inner_low = np.empty(n)
+    inner_up = np.empty(n)
+    for i in range(n):
+        margin = interior * (upper[i] - lower[i])
+        inner_low[i] = lower[i] + margin
+        inner_up[i] = upper[i] - margin
+    Hinv = np.empty((n, n))
+    if not _cholesky_inverse(H, Hinv):
+        counters[0] = INEXACT
+        return 0.0
+    for i in range(n):  # the clipped unconstrained optimum
+        t = 0.0
+        for j in range(n):
+            t -= Hinv[i, j] * c[j]
+        x[i] = min(max(t, inner_low[i]), inner_up[i])
+    lo_r = lo.copy()
+    hi_r = hi.copy()
+    if m > 0 and not _satisfied(C, lo_r, hi_r, active_rows, x, feasibility):
+        # phase 1: du = 0, else the clipped optimum under the rows alone, else the relaxation LP
+        zero = np.empty(n)
+        for i in range(n):
+            zero[i] = min(max(0.0, inner_low[i]), inner_up[i])
+        if _satisfied(C, lo_r, hi_r, active_rows, zero, feasibility):
+            x[:] = zero
+        else:
+            guess = np.empty(n)
+            ok = _qp(Hinv, c, C, lo_r, hi_r, norms, active_rows, guess)
+            if ok:
+                for i in range(n):
+                    guess[i] = min(max(guess[i], inner_low[i]), inner_up[i])
+                ok = _satisfied(C, lo_r, hi_r, active_rows, guess, feasibility)
+            if ok:
+                x[:] = guess
+            else:
+                start = x.copy()
+                s, converged = _lp(C, lo_r, hi_r, active_rows, inner_low, inner_up, start, x)
+                if not converged:
+                    counters[0] = LP_FAILED
+                    return 0.0
+                relax = s * (1 + 1e-6) + 1e-4  # a little more, so that the relaxed set has an interior
+                for i in range(n):
+                    x[i] = min(max(x[i], inner_low[i]), inner_up[i])
+                if relax > threshold:
+                    for k in range(m):
+                        row = active_rows[k]
+                        lo_r[row] -= relax
+                        hi_r[row] += relax
+                    status, relaxation = SOFTENED, relax
+    f0 = _cost(H, c, lower, upper, x, mu)
+    hess = np.empty((n, n))
+    hinv = np.empty((n, n))
+    grad = np.empty(n)
+    step = np.empty(n)
+    trial_x = np.empty(n)
+    gx = np.empty(C.shape[0])
+    lo_s = np.empty(C.shape[0])
+    hi_s = np.empty(C.shape[0])
+    s_qp = np.empty(n)
+    iterations = 0
+    for it in range(1, max_newton + 1):
+        iterations = it
+        for i in range(n):
+            inv_up = 1.0 / (upper[i] - x[i])
+            inv_low = 1.0 / (x[i] - lower[i])
+            t = c[i] + mu * (inv_up - inv_low)
+            for j in range(n):
+                t += H[i, j] * x[j]
+                hess[i, j] = H[i, j]
+            grad[i] = t
+            hess[i, i] += mu * (inv_up * inv_up + inv_low * inv_low)
+        if not _cholesky_inverse(hess, hinv):
+            status = INEXACT if status == OPTIMAL else status
+            break
+        for i in range(n):
+            t = 0.0
+            for j in range(n):
+                t -= hinv[i, j] * grad[j]
+            step[i] = t
+        if m > 0:
+            for j in range(n):
+                trial_x[j] = x[j] + step[j]
+            if not _satisfied(C, lo_r, hi_r, active_rows, trial_x, feasibility):
+                # the unconstrained Newton step leaves the rows: the QP of the quadratic model decides
+                qp_calls += 1
+                for k in range(m):
+                    row = active_rows[k]
+                    t = 0.0
+                    for j in range(n):
+                        t += C[row, j] * x[j]
+                    gx[row] = t
+                    lo_s[row] = lo_r[row] - t
+                    hi_s[row] = hi_r[row] - t
+                if _qp(hinv, grad, C, lo_s, hi_s, norms, active_rows, s_qp):
+                    step[:] = s_qp
+                else:  # keep the feasible iterate, flag it
+                    status = INEXACT if status == OPTIMAL else status
+                    break
+        decrement = 0.0
+        for i in range(n):
+            decrement -= grad[i] * step[i]
+        if decrement <= 2 * tol * max(1.0, abs(f0)):
+            break
+        # fraction to boundary, then Armijo halving
+        limit = np.inf
+        for i in range(n):
+            if step[i] > 0:
+                limit = min(limit, (upper[i] - x[i]) / step[i])
+            elif step[i] < 0:
+                limit = min(limit, (x[i] - lower[i]) / -step[i])
+        t = min(1.0, ftb * limit)
+        while True:
+            for i in range(n):
+                trial_x[i] = x[i] + t * step[i]
+            trial = _cost(H, c, lower, upper, trial_x, mu)
+            if not ((trial > f0 - armijo * t * decrement) and t > 1e-12):
+                break
+            t *= 0.5
+        for i in range(n):
+            x[i] += t * step[i]
+        f0 = trial
+    counters[0] = status
+    counters[1] = iterations
+    counters[2] = qp_calls
+    return relaxation
+
+
+@njit(cache=True)
+def _solve_batch(H, c, lower, upper, C, lo, hi, mu, tol, max_newton, interior, ftb, armijo, feasibility, threshold):
+    B, n = c.shape
+    moves = np.zeros((B, n))
+    status = np.zeros(B, dtype=np.int64)
+    newton = np.zeros(B, dtype=np.int64)
+    qp_calls = np.zeros(B, dtype=np.int64)
+    relaxation = np.zeros(B)
+    counters = np.zeros(3, dtype=np.int64)
+    x = np.zeros(n)
+    for b in range(B):
+        counters[:] = 0
+        relaxation[b] = _solve_one(H[b], c[b], lower[b], upper[b], C[b], lo[b], hi[b], mu, tol, max_newton,
+                                   interior, ftb, armijo, feasibility, threshold, x, counters)
+        moves[b] = x
+        status[b], newton[b], qp_calls[b] = counters[0], counters[1], counters[2]
+    return moves, status, newton, qp_calls, relaxation
