@@ -19,8 +19,9 @@ in one line (`ConfigError`).  Schema (defaults are Table 6.1's):
     [control]     sample_time = 0.05, prediction_horizon = 180, control_horizon = 2,
                   move_suppression = 1.001 | {x, y, z, psi}, setpoint_filter = 0.6,
                   barrier_weight = 1.0, torque_limit = 12.0, thrust_limit = 20.0,
-                  solver = "proxqp" (the per-axis problems), coupled_solver = "daqp" (the coupled
-                  x-y-z problems of the separating rule), input_constraint = "barrier" | "hard",
+                  solver = "proxqp" (the per-axis problems), coupled_solver = "compiled" (the coupled
+                  x-y-z problems of the separating rule; the default in the barrier mode, "daqp" in
+                  the hard one; or any qpsolvers backend), input_constraint = "barrier" | "hard",
                   consensus = "euler_step" | "normalised" | "information_state",
                   engine = "batched" | "per_agent" (identical results; mjdmc.control.multiagent.team),
                   readings of the thesis' open passages (mjdmc.control.dmc.config.READINGS,

@@ -77,7 +77,8 @@ def _process_determinism():
 
 def test_the_same_separating_run_in_two_processes_is_bit_identical():
     """Two processes (other hash seeds, other heap layouts) fly the 8-agent swap's first 4 s alike, to the last
-    bit.  With ProxSuite on the coupled problems (`control.coupled_solver=proxqp`) they part at rounding level
+    bit, on the default route of the coupled problems (compiled; DAQP too: `tools/process_determinism.py`).
+    With ProxSuite on the coupled problems (`control.coupled_solver=proxqp`) they part at rounding level
     within 2 s: its answers depend on where its buffers lie in memory (docs/avoidance.md, "Determinism";
     `tools/process_determinism.py` flies both solvers)."""
     tool = _process_determinism()

@@ -2,7 +2,7 @@
 
     .venv/bin/python tools/process_determinism.py [SCENARIO] [--set KEY=VALUE ...]
 
-flies SCENARIO (default swarm/circle8, 4 s) once per coupled-problem solver (DAQP, ProxSuite) in two fresh
+flies SCENARIO (default swarm/circle8, 4 s) once per coupled-problem solver (compiled, DAQP, ProxSuite) in two fresh
 processes each, one with PYTHONHASHSEED=0 and one with PYTHONHASHSEED=1 and a few hundred small arrays
 allocated first (another heap layout), and prints the SHA-1 of each run's positions and whether the two
 processes agree.  Exit 0.
@@ -39,7 +39,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("scenario", nargs="?", default="swarm/circle8")
     parser.add_argument("--set", action="append", default=["duration=4"], dest="overrides", metavar="KEY=VALUE")
     args = parser.parse_args(argv)
-    for solver in ("daqp", "proxqp"):
+    for solver in ("compiled", "daqp", "proxqp"):
         overrides = [*args.overrides, f"control.coupled_solver={solver}"]
         digests = [digest_in_a_new_process(args.scenario, overrides, *layout) for layout in LAYOUTS]
         verdict = "identical" if len(set(digests)) == 1 else "DIFFERENT"

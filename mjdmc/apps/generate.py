@@ -37,8 +37,8 @@ the torques when a diving agent cuts its thrust: docs/avoidance.md, "Tilt
 beyond the tilt rows") (`DEFAULT_SETTINGS`); `--method none` writes the same scenario without
 avoidance; `--solver` sets `control.solver`, the QP backend of the
 per-axis problems (the coupled x-y-z problems of the separating rule have
-their own, `control.coupled_solver`, DAQP by default: docs/avoidance.md,
-"Determinism").  The topology (required by the schema) is the
+their own, `control.coupled_solver`, the compiled kernel by default:
+`mjdmc.control.optimization.compiled`).  The topology (required by the schema) is the
 undirected ring: with absolute goals and range sensing nobody uses it.  The
 duration is the longest straight path at 0.8 m/s plus 30 s, in whole tens of
 seconds (the swaps' jams at the centre take most of the extra time).

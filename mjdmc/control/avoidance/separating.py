@@ -316,7 +316,7 @@ def _aligned(all_plans: np.ndarray, which: np.ndarray, stamps: np.ndarray, now: 
     are read as they are."""
     age = np.maximum(np.rint((now - stamps) / dt).astype(int), 0)  # (E,) whole control periods
     if not age.any():
-        return np.take(np.take(all_plans, which, axis=0), steps - 1, axis=2)  # (np.take: faster than [ ])
+        return np.take(np.take(all_plans, steps - 1, axis=2), which, axis=0)  # (np.take, steps first: fastest)
     index = np.minimum(steps[None, :] - 1 + age[:, None], all_plans.shape[2] - 1)  # (E, K)
     return all_plans[which[:, None], :, index].transpose(0, 2, 1)
 

@@ -45,14 +45,8 @@ def compiled_coupled_groups(agents: np.ndarray, rows: OutputRows, G: np.ndarray,
     None (then the problems are not posed around a plan)."""
     n_u = G.shape[2]
     n = 3 * n_u
-    of_agents = np.zeros(max(int(rows.agent.max()), int(agents.max())) + 1, dtype=bool)
-    of_agents[agents] = True
-    mine = np.flatnonzero(of_agents[rows.agent])
-    mine = mine[np.argsort(rows.agent[mine], kind="stable")]
-    counts = rows.last[mine] - rows.first[mine] + 1
-    which = np.repeat(mine, counts)  # one entry per (row, step)
-    step = rows.first[which] - 1 + np.arange(len(which)) - np.repeat(np.cumsum(counts) - counts, counts)
-    slot = np.searchsorted(agents, rows.agent[which])
+    problem_of = np.full(max(int(rows.agent.max()), int(agents.max())) + 1, -1, dtype=np.int64)
+    problem_of[agents] = np.arange(len(agents))  # each agent's problem (-1: not coupled)
     P = len(agents)
     if tilt is None:
         n_t = 0
@@ -62,26 +56,32 @@ def compiled_coupled_groups(agents: np.ndarray, rows: OutputRows, G: np.ndarray,
         k = tilt.stiffness
         free_tilt = tilt.free[agents]
         tilt_G, tilt_low, tilt_high = k * tilt.G, k * (-tilt.limit - free_tilt), k * (tilt.limit - free_tilt)
-    per_problem = np.bincount(slot, minlength=P) + 2 * n_t
-    capacity = max(int(per_problem.max()), 1)
     around = planned is not None
     d = planned[agents, :3].reshape(P, n) if around else np.zeros((P, n))
     f = np.ascontiguousarray
     hessian, linear, low_box, up_box, C, low, high, D = _assemble(
-        f(slot), f(step), f(rows.weights[which], dtype=float), f(rows.lower[which], dtype=float),
-        f(rows.upper[which], dtype=float), f(G[:3], dtype=float), f(H[:3], dtype=float),
-        f(c[agents, :3].reshape(P, n)), f(lower[agents, :3]), f(upper[agents, :3]), f(free[agents, :3]),
-        f(tilt_G, dtype=float), f(tilt_low), f(tilt_high), f(d), capacity, around)
+        problem_of, f(rows.agent, dtype=np.int64), f(rows.first, dtype=np.int64), f(rows.last, dtype=np.int64),
+        f(rows.weights, dtype=float), f(rows.lower, dtype=float), f(rows.upper, dtype=float), f(G[:3], dtype=float),
+        f(H[:3], dtype=float), f(c[agents, :3].reshape(P, n)), f(lower[agents, :3]), f(upper[agents, :3]),
+        f(free[agents, :3]), f(tilt_G, dtype=float), f(tilt_low), f(tilt_high), f(d), around)
     batch = MoveBatch(hessian, linear, low_box, up_box, Rows(C, low, high))
     return [ProblemGroup(batch, agents, np.full(P, COUPLED), d if around else None, D if around else None)]
 
 
 @njit(cache=True)
-def _assemble(slot, step, w, row_lower, row_upper, G, H, c, lower, upper, free, tilt_G, tilt_low, tilt_high, d,
-              capacity, around):
+def _assemble(problem_of, agent, first, last, w, row_lower, row_upper, G, H, c, lower, upper, free, tilt_G, tilt_low,
+              tilt_high, d, around):
     P, n = c.shape
     n_u = G.shape[2]
     n_t = tilt_G.shape[1]
+    count = np.zeros(P, dtype=np.int64)  # the rows of each problem: its rule's rows' steps, then the tilt rows
+    for r in range(agent.shape[0]):
+        p = problem_of[agent[r]]
+        if p >= 0:
+            count[p] += last[r] - first[r] + 1
+    capacity = 1
+    for p in range(P):
+        capacity = max(capacity, count[p] + 2 * n_t)
     hessian = np.zeros((P, n, n))
     linear = np.empty((P, n))
     low_box = np.empty((P, n))
@@ -110,16 +110,19 @@ def _assemble(slot, step, w, row_lower, row_upper, G, H, c, lower, upper, free, 
                 hessian[p, i, j] *= D[p, i] * D[p, j]
     fill = np.zeros(P, dtype=np.int64)
     row = np.zeros(n)
-    for t in range(slot.shape[0]):  # the rule's rows, in its order within each problem
-        p = slot[t]
-        k = step[t]
-        offset = 0.0
-        for a in range(3):
-            offset += w[t, a] * free[p, a, k]
-            for q in range(n_u):
-                row[a * n_u + q] = w[t, a] * G[a, k, q]
-        _put(C, low, high, p, fill[p], row, row_lower[t] - offset, row_upper[t] - offset, d, D)
-        fill[p] += 1
+    for t in range(agent.shape[0]):  # the rule's rows, in its order within each problem, each step in turn
+        p = problem_of[agent[t]]
+        if p < 0:
+            continue
+        for step in range(first[t], last[t] + 1):
+            k = step - 1
+            offset = 0.0
+            for a in range(3):
+                offset += w[t, a] * free[p, a, k]
+                for q in range(n_u):
+                    row[a * n_u + q] = w[t, a] * G[a, k, q]
+            _put(C, low, high, p, fill[p], row, row_lower[t] - offset, row_upper[t] - offset, d, D)
+            fill[p] += 1
     for p in range(P):  # then the tilt rows of x and y (on du_x resp. du_y only)
         for a in range(2):
             for k in range(n_t):

@@ -231,12 +231,13 @@ def move_problems(G: np.ndarray, H: np.ndarray, error: np.ndarray, free: np.ndar
     constrained = None
     groups, coupled_problems = [], []
     if rows is not None and len(rows):
-        coupling = (rows.weights != 0).sum(axis=1) > 1
-        coupled = np.unique(rows.agent[coupling])
+        coupling = np.count_nonzero(rows.weights, axis=1) > 1
+        is_coupled = np.bincount(rows.agent[coupling], minlength=int(rows.agent.max()) + 1) > 0  # (agent,)
+        coupled = np.flatnonzero(is_coupled)  # sorted (np.unique without its sort)
         if len(coupled):
             coupled_problems = coupled_builder(coupled, rows, G, H, c, lower, upper, free, tilt, planned)
             alone[coupled, :3] = False
-        aligned = ~np.isin(rows.agent, coupled)
+        aligned = ~is_coupled[rows.agent]
         if aligned.any():
             part = OutputRows(*(getattr(rows, f)[aligned] for f in
                                 ("agent", "weights", "first", "last", "lower", "upper")))

@@ -51,6 +51,8 @@ _STATUS = {OPTIMAL: "optimal", SOFTENED: "softened", INEXACT: "inexact"}
 QP_TOLERANCE = 1e-9  # a row counts as satisfied by a QP's solution within this [the row's unit]
 LP_TOLERANCE = 1e-11  # the LP's tolerance on its unit-norm direction and on its multipliers
 LP_ENTERING = 1e-9  # a row enters when the unit direction runs into it at least this fast (unit-norm rows)
+LP_TIE = 1e-14  # step lengths this close count as tied; a step this short does not move
+DEGENERATE_STEPS = 20  # steps in a row that do not move before the LP switches to Bland's rule
 MAX_QP_STEPS = 200  # Goldfarb-Idnani steps at most (adds and drops), else reported failed
 MAX_LP_STEPS = 2000
 
@@ -293,9 +295,12 @@ def _qp(Hinv, g, C, lo, hi, norms, active_rows, x):
 
 
 @njit(cache=True)
-def _lp(C, lo, hi, active_rows, box_low, box_up, x0, x_out):
+def _lp(C, lo, hi, active_rows, box_low, box_up, x0, x_out, enough):
     """min s over (du, s): lo - s <= C du <= hi + s, box_low <= du <= box_up, s >= 0, started at
-    du = x0 (inside the box).  Writes du to x_out; returns (s*, converged)."""
+    du = x0 (inside the box).  Writes du to x_out; returns (s, converged): the relaxation du attains
+    (`_attained`) at the optimum, or at the first iterate whose s is <= `enough` (all the caller needs,
+    when it only asks whether s* exceeds a threshold).  Anti-cycling: after `DEGENERATE_STEPS` steps in a row that do not move, Bland's rule
+    (the lowest index leaves, the lowest index among the tied ratios enters) until a step moves."""
     n = x0.shape[0]
     nz = n + 1
     m_rows = active_rows.shape[0]
@@ -350,7 +355,11 @@ def _lp(C, lo, hi, active_rows, box_low, box_up, x0, x_out):
     d = np.zeros(nz)
     cq = np.zeros(nz)
     lam = np.zeros(nz)
+    stalled = 0  # steps in a row that did not move z
     for step in range(MAX_LP_STEPS):
+        if z[n] <= enough:
+            return _attained(C, lo, hi, active_rows, z, x_out), True
+        bland = stalled >= DEGENERATE_STEPS
         # Q R = A_W' afresh
         for k in range(q):
             for i in range(nz):
@@ -387,12 +396,13 @@ def _lp(C, lo, hi, active_rows, box_low, box_up, x0, x_out):
                 lam[k] = t / R[k, k]
             leave, most = -1, -LP_TOLERANCE
             for k in range(q):
-                if lam[k] < most:
+                if bland:
+                    if lam[k] < -LP_TOLERANCE and (leave < 0 or W[k] < W[leave]):
+                        leave = k
+                elif lam[k] < most:
                     most, leave = lam[k], k
             if leave < 0:
-                for j in range(n):
-                    x_out[j] = z[j]
-                return max(z[n], 0.0), True
+                return _attained(C, lo, hi, active_rows, z, x_out), True
             in_w[W[leave]] = False
             for k in range(leave, q - 1):
                 W[k] = W[k + 1]
@@ -414,16 +424,34 @@ def _lp(C, lo, hi, active_rows, box_low, box_up, x0, x_out):
                 for j in range(nz):
                     slack += Az[i, j] * z[j]
                 ratio = max(slack, 0.0) / -ad
-                if ratio < alpha:
-                    alpha, enter = ratio, i
+                if ratio < alpha - (LP_TIE * max(alpha, 1.0) if bland else 0.0):
+                    alpha, enter = ratio, i  # (under Bland's rule a tie keeps the lower index)
         if enter < 0:
             return z[n], False  # unbounded: cannot happen with s >= 0 in the rows
+        stalled = stalled + 1 if alpha <= LP_TIE else 0
         for j in range(nz):
             z[j] += alpha * d[j]
         W[q] = enter
         in_w[enter] = True
         q += 1
     return z[n], False
+
+
+@njit(cache=True)
+def _attained(C, lo, hi, active_rows, z, x_out):
+    """x_out = z's du; returns the relaxation it needs, max(z's s, every row's violation at du) (rows that
+    the step passes too slowly to enter, < LP_ENTERING, may be violated by rounding, ~1e-7)."""
+    n = x_out.shape[0]
+    s = max(z[n], 0.0)
+    for j in range(n):
+        x_out[j] = z[j]
+    for k in range(active_rows.shape[0]):
+        row = active_rows[k]
+        v = 0.0
+        for j in range(n):
+            v += C[row, j] * x_out[j]
+        s = max(s, lo[row] - v, v - hi[row])
+    return s
 
 
 # ----------------------------------------------------------------------------------------------------
@@ -520,7 +548,9 @@ def _solve_one(H, c, lower, upper, C, lo, hi, mu, tol, max_newton, interior, ftb
                 x[:] = guess
             else:
                 start = x.copy()
-                s, converged = _lp(C, lo_r, hi_r, active_rows, inner_low, inner_up, start, x)
+                # the LP may stop at any s at which the relaxation below stays under the threshold
+                enough = 0.5 * (threshold - 1e-4) / (1 + 1e-6)
+                s, converged = _lp(C, lo_r, hi_r, active_rows, inner_low, inner_up, start, x, enough)
                 if not converged:
                     counters[0] = LP_FAILED
                     return 0.0
