@@ -21,6 +21,9 @@ def test_bench_writes_json_and_replaces_the_markdown_section(tmp_path, capsys):
         assert row["cost_ratio"] == row["closed_loop_wall_s"] / row["mujoco_only_wall_s"]
         assert row["axis_solve"]["count"] == 6 * 4 * 4  # 0.3 s / 0.05 s control steps x agents x axes
     assert "proxqp" in results["solvers"]["by_solver"]
+    coupled = results["coupled"]  # the swap's coupled problems replayed by each route
+    assert coupled["default"] == "compiled" and set(coupled["by_route"]) == {"compiled", "daqp", "proxqp"}
+    assert all(st["count"] == coupled["problems"] for st in coupled["by_route"].values())  # (none in 0.3 s)
     text = md.read_text()
     assert "old table" not in text and text.startswith("# Benchmarks\n\nintro") and text.endswith("after\n")
     assert "| crowded | 4 | 240 Hz |" in text and "mjdmc bench --quick" in text
@@ -37,3 +40,17 @@ def test_ring_scene_is_the_documented_ring():
     s = ring_scenario(8, 1 / 240, 2.0, "crowded")
     assert s.timestep == 1 / 240 and s.duration == 2.0 and len(s.starts) == 8
     assert s.avoidance.method == "case2" and s.avoidance.directions[:4] == ("x", "z", "y", "z")
+
+
+def test_the_coupled_problems_are_replayed_by_every_route():
+    import numpy as np
+
+    from mjdmc.apps.bench import coupled_table
+    from tests.test_compiled_kernel import _barrier_batch
+
+    batch = _barrier_batch(np.random.default_rng(3), 5, 6, 30)
+    problems = [((b, 4), batch.take(np.array([b]))) for b in range(batch.size)]
+    table = coupled_table(problems, 4, 1 / 240)
+    assert table["problems"] == 5 and set(table["by_route"]) == {"compiled", "daqp", "proxqp"}
+    for stats in table["by_route"].values():
+        assert stats["count"] == 5 and 0 < stats["median_us"] <= stats["p99_us"]

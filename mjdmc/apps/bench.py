@@ -24,6 +24,7 @@ to a JSON file and, as a Markdown table, between the markers in BENCHMARKS.md.
 
 from __future__ import annotations
 
+import gc
 import os
 import platform
 import statistics
@@ -36,8 +37,8 @@ import mujoco
 import numpy as np
 import qpsolvers
 
-from mjdmc.apps.bench_scene import SCENES, ring_scenario
-from mjdmc.control.optimization.kernel import ProblemSlot, check_solver, solve_moves
+from mjdmc.apps.bench_scene import SCENES, SWAP, ring_scenario
+from mjdmc.control.optimization.kernel import COMPILED, ProblemSlot, check_solver, solve_moves
 from mjdmc.errors import ConfigError
 from mjdmc.plant.scene import SceneConfig, build_scene
 
@@ -141,6 +142,45 @@ def record_constrained(n: int, timestep: float, duration: float, scene: str = "c
     return recorded
 
 
+def record_coupled(n: int, timestep: float, duration: float) -> list:
+    """The coupled x-y-z problems of the separating rule's swap, recorded as `record_constrained` does,
+    each cut to its own rows (padded with inactive ones to `row_capacity`, as the NumPy kernel poses it)."""
+    from mjdmc.control.dmc.problems import COUPLED, row_capacity
+    from mjdmc.control.optimization.problem import Rows
+
+    problems = []
+    for key, batch in record_constrained(n, timestep, duration, SWAP):
+        if key[1] != COUPLED:
+            continue
+        rows = batch.rows
+        finite = np.flatnonzero((np.isfinite(rows.low) | np.isfinite(rows.high))[0])
+        keep = row_capacity(finite[-1] + 1 if len(finite) else 1)
+        cut = Rows(rows.matrix[:, :keep], rows.low[:, :keep], rows.high[:, :keep])
+        problems.append((key, replace(batch, rows=cut)))
+    return problems
+
+
+def coupled_table(problems: list, n: int, timestep: float) -> dict:
+    """Replay the coupled problems one at a time by each route: the compiled kernel, and the NumPy kernel
+    with DAQP and with ProxSuite (same problems, same order)."""
+    from mjdmc.control.dmc.config import DmcConfig
+    from mjdmc.control.optimization.compiled import solve_moves_compiled
+
+    cfg = DmcConfig()
+    table = {"agents": n, "timestep_s": timestep, "problems": len(problems), "default": cfg.coupled_route,
+             "by_route": {}}
+    settings = cfg.kernel
+    times = []
+    for _, batch in problems:
+        tic = time.perf_counter()
+        solve_moves_compiled(batch, settings)
+        times.append(time.perf_counter() - tic)
+    table["by_route"][COMPILED] = _stats(np.array(times))
+    for solver in ("daqp", "proxqp"):
+        table["by_route"][solver] = _stats(replay(problems, solver, cfg))
+    return table
+
+
 def replay(problems: list, solver: str, cfg) -> np.ndarray:
     """Time [s] of each recorded constrained problem solved by the kernel with a fresh problem slot
     per (agent, slot) using `solver`, in the recorded order."""
@@ -176,12 +216,14 @@ def run_bench(config: BenchConfig = BenchConfig(), progress=print) -> dict:
         for r in range(config.repeats):
             record = (r == 0 and n == solver_agents and timestep == config.timesteps[0]
                       and scene == SOLVER_SCENE)
+            gc.collect()  # every run starts from a collected heap (no earlier run's objects left to scan)
             wall, axis, agent, metrics = closed_loop(n, timestep, config.duration, scene, config.solver)
             walls.append(wall)
             mj.append(mujoco_only(n, timestep, config.duration, scene))
             if record:
-                problems = record_constrained(n, timestep, config.duration, scene)
-                results["solvers"] = solver_table(problems, n, timestep)
+                results["solvers"] = solver_table(record_constrained(n, timestep, config.duration, scene), n, timestep)
+            if r == 0 and n == solver_agents and timestep == config.timesteps[0] and scene == SWAP:
+                results["coupled"] = coupled_table(record_coupled(n, timestep, config.duration), n, timestep)
         loop = statistics.median(walls)
         bare = statistics.median(mj)
         row = {"scene": scene, "agents": n, "timestep_s": timestep, "physics_hz": round(1 / timestep),
@@ -223,7 +265,7 @@ def markdown(results: dict, command: str) -> str:
              f"Machine: {m['processor']}, {m['cores']} cores (one used), {m['machine']}, Python {m['python']}, "
              f"MuJoCo {m['mujoco']}, NumPy {m['numpy']}. {results['config']['duration_s']:g} s simulated per run, "
              f"median of {results['config']['repeats']}; QP backend: "
-             f"{results['config'].get('solver') or 'the scenes’ own (proxqp; daqp for the coupled problems)'}.", "",
+             f"{results['config'].get('solver') or 'the scenes’ own (proxqp; the compiled kernel for the coupled problems)'}.", "",
              "| scene | N | physics | closed loop [× real time] | MuJoCo alone [× real time] | cost ratio loop / MuJoCo | "
              "agent-steps constrained | axis solve median / p99 [µs] | agent step median / p99 [µs] | "
              "QP failures / inexact |",
@@ -243,15 +285,32 @@ def markdown(results: dict, command: str) -> str:
                       "the others get every QP through `qpsolvers.solve_qp`. Warnings = solver warnings "
                       "(inaccurate or iteration-limited solves).", "",
                   "| solver | median [µs] | p99 [µs] | vs default (median) | warnings |", "|---|---|---|---|---|"]
-        base = sv["by_solver"].get(sv["default"], {}).get("median_us")
-        for name, st in sv["by_solver"].items():
-            if "error" in st or not st.get("count"):
-                lines.append(f"| {name} | failed: {st.get('error', 'no problems')} | | | |")
-            else:
-                ratio = f"{st['median_us'] / base:.2f}×" if base else "—"
-                lines.append(f"| {name} | {st['median_us']:.0f} | {st['p99_us']:.0f} | {ratio} | {st['warnings']} |")
+        lines += _timing_rows(sv["by_solver"], sv["default"], with_warnings=True)
+    cp = results.get("coupled")
+    if cp and cp.get("by_route"):
+        lines += ["", f"The separating rule's coupled x-y-z problems (6 variables, the pair, obstacle and tilt rows), "
+                      f"recorded in the swap N = {cp['agents']} closed loop ({cp['problems']} problems: the per-agent "
+                      "QP of issue 12) and replayed one at a time by each route: the compiled kernel (the default, "
+                      "`mjdmc.control.optimization.compiled`) and the NumPy kernel with DAQP and with ProxSuite "
+                      "(`control.coupled_solver`).", "",
+                  "| route | median [µs] | p99 [µs] | vs default (median) |", "|---|---|---|---|"]
+        lines += _timing_rows(cp["by_route"], cp["default"], with_warnings=False)
     lines += ["", MARK_END]
     return "\n".join(lines)
+
+
+def _timing_rows(by_name: dict, default: str, with_warnings: bool) -> list[str]:
+    """Markdown rows (name, median, p99, ratio to `default`[, warnings]) of per-problem timings."""
+    base = by_name.get(default, {}).get("median_us")
+    lines = []
+    for name, st in by_name.items():
+        tail = f" {st.get('warnings', 0)} |" if with_warnings else ""
+        if "error" in st or not st.get("count"):
+            lines.append(f"| {name} | failed: {st.get('error', 'no problems')} | | |" + (" |" if with_warnings else ""))
+        else:
+            ratio = f"{st['median_us'] / base:.2f}×" if base else "—"
+            lines.append(f"| {name} | {st['median_us']:.0f} | {st['p99_us']:.0f} | {ratio} |{tail}")
+    return lines
 
 
 def update_markdown(path: Path, section: str) -> None:

@@ -219,7 +219,8 @@ class Separating:
         e = np.flatnonzero(near)
         receiver, sender = inbox.receiver[e], inbox.sender[e]
         i = agents[receiver]
-        mine, theirs = own[receiver], _aligned(inbox.prediction, e, inbox.stamp[e], knowledge.time, self.dt, steps)
+        mine = own[receiver]
+        theirs = _aligned(inbox.prediction, inbox.plan_index(e), inbox.stamp[e], knowledge.time, self.dt, steps)
         deadlocks = self._update_deadlocks(knowledge.agents, receiver, sender, distance[e], mine, theirs)
         gap = mine - theirs
         length = np.sqrt(_dot3(gap, gap))  # (E, K)
@@ -260,8 +261,9 @@ class Separating:
         [m] and plans (E, 3, K); returns (A,) the new deadlocks per agent."""
         i = agents[rows]
         k = self.probe
-        moved_i = np.sqrt(np.sum((mine[:, :, k] - mine[:, :, 0]) ** 2, axis=1))
-        moved_j = np.sqrt(np.sum((theirs[:, :, k] - theirs[:, :, 0]) ** 2, axis=1))
+        step_i, step_j = mine[:, :, k] - mine[:, :, 0], theirs[:, :, k] - theirs[:, :, 0]  # (E, 3)
+        moved_i = np.sqrt(step_i[:, 0] * step_i[:, 0] + step_i[:, 1] * step_i[:, 1] + step_i[:, 2] * step_i[:, 2])
+        moved_j = np.sqrt(step_j[:, 0] * step_j[:, 0] + step_j[:, 1] * step_j[:, 1] + step_j[:, 2] * step_j[:, 2])
         stuck = (distance <= self.close) & (moved_i <= self.slow) & (moved_j <= self.slow)
         clock = np.zeros((len(agents), self.stuck.shape[1]))  # pairs out of range or not stuck restart at 0
         clock[rows, j] = np.where(stuck, self.stuck[i, j] + self.dt, 0.0)
@@ -307,8 +309,9 @@ def _dot3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 def _aligned(all_plans: np.ndarray, which: np.ndarray, stamps: np.ndarray, now: float, dt: float,
              steps: np.ndarray) -> np.ndarray:
-    """(E, 3, K) the received plans all_plans[which] (E, 3, n_p) at the times now + k dt of the 1-based
-    `steps` (K,) (only those steps are copied out of the inbox).
+    """(E, 3, K) the received plans all_plans[which] (E, 3, n_p) (`which`: the messages' rows of the
+    inbox's plans, `Inbox.plan_index`) at the times now + k dt of the 1-based `steps` (K,) (only those
+    steps are copied out of the inbox).
 
     A plan sent at `stamp` holds the positions at stamp + (q + 1) dt (q = 0 .. n_p - 1); one that is
     a periods old (a delayed message, or the last one kept after losses) is read a steps further

@@ -231,7 +231,8 @@ def move_problems(G: np.ndarray, H: np.ndarray, error: np.ndarray, free: np.ndar
     constrained = None
     groups, coupled_problems = [], []
     if rows is not None and len(rows):
-        coupling = np.count_nonzero(rows.weights, axis=1) > 1
+        nz = rows.weights != 0  # (R, 3); a row couples axes when two or more weights are nonzero
+        coupling = (nz[:, 0] & (nz[:, 1] | nz[:, 2])) | (nz[:, 1] & nz[:, 2])
         is_coupled = np.bincount(rows.agent[coupling], minlength=int(rows.agent.max()) + 1) > 0  # (agent,)
         coupled = np.flatnonzero(is_coupled)  # sorted (np.unique without its sort)
         if len(coupled):

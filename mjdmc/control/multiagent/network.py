@@ -45,8 +45,10 @@ class Inbox:
     """The E messages received by A agents, as arrays, in increasing (receiver, sender) order.
 
     receiver (E,): which of the A receiving agents (0..A-1) got the message; sender (E,): the
-    sending agent's team index; position (E, 3), yaw (E,), stamp (E,); information (E, k) and
-    prediction (E, 3, n_p) or None."""
+    sending agent's team index; position (E, 3), yaw (E,), stamp (E,); information (E, k) or None;
+    prediction: the plans, (E, 3, n_p), or with `plan_of` (E,) (P, 3, n_p) and message e's plan
+    prediction[plan_of[e]] (the broadcast plans, not copied per message), or None.  `plans(index)`
+    reads the messages' plans either way."""
 
     receiver: np.ndarray
     sender: np.ndarray
@@ -55,9 +57,18 @@ class Inbox:
     stamp: np.ndarray
     information: np.ndarray | None = None
     prediction: np.ndarray | None = None
+    plan_of: np.ndarray | None = None
 
     def __len__(self) -> int:
         return len(self.sender)
+
+    def plan_index(self, index: np.ndarray) -> np.ndarray:
+        """The rows of `prediction` that hold the plans of the messages `index`."""
+        return index if self.plan_of is None else self.plan_of[index]
+
+    def plans(self, index: np.ndarray) -> np.ndarray:
+        """(len(index), 3, n_p) the plans of the messages `index`."""
+        return self.prediction[self.plan_index(index)]
 
     def within(self, receiver_position: np.ndarray, sensing_range: float) -> "Inbox":
         """The messages whose sent position is within `sensing_range` [m] of their receiver's position
@@ -67,7 +78,8 @@ class Inbox:
         return Inbox(receiver=self.receiver[keep], sender=self.sender[keep], position=self.position[keep],
                      yaw=self.yaw[keep], stamp=self.stamp[keep],
                      information=None if self.information is None else self.information[keep],
-                     prediction=None if self.prediction is None else self.prediction[keep])
+                     prediction=self.prediction if self.plan_of is not None or self.prediction is None
+                     else self.prediction[keep], plan_of=None if self.plan_of is None else self.plan_of[keep])
 
 
 class Network:
@@ -113,4 +125,4 @@ def _inbox(local: np.ndarray, sender: np.ndarray, sent: Broadcasts) -> Inbox:
     return Inbox(receiver=local, sender=sender, position=sent.position[sender], yaw=sent.yaw[sender],
                  stamp=np.full(len(sender), sent.stamp),
                  information=None if sent.information is None else sent.information[sender],
-                 prediction=None if sent.prediction is None else sent.prediction[sender])
+                 prediction=sent.prediction, plan_of=None if sent.prediction is None else sender)

@@ -280,9 +280,8 @@ class DmcTeam:
         self.desired[agents] = desired
         self._active[agents] = False
         if rows is not None and len(rows):
-            for axis in range(3):
-                on = rows.weights[:, axis] != 0
-                self._active[agents[rows.agent[on]], axis] = True
+            for axis in range(3):  # (an agent is active on an axis when any of its rows weighs it)
+                self._active[agents, axis] = np.bincount(rows.agent[rows.weights[:, axis] != 0], minlength=A) > 0
         shared += time.perf_counter() - t0
         self._solve_time[agents] = shared / (A * 4) + own_time
         return command

@@ -21,14 +21,22 @@ counters), with its two solvers replaced by compiled ones:
   shrunk box, s >= 0) by a primal active-set method on the LP's inequality
   form (projected steepest descent in the null space of the active rows,
   rows scaled to unit norm, the first blocking row entering, the most
-  negative multiplier leaving), started at the phase-1 point with s its
-  worst violation; it replaces HiGHS (the same optimum s*, tested against
-  HiGHS in tests/test_compiled_kernel.py).
+  negative multiplier leaving; Bland's rule after `DEGENERATE_STEPS` steps
+  that do not move), started at the phase-1 point with s its worst
+  violation; it replaces HiGHS (the same optimum s*, tested against HiGHS
+  in tests/test_compiled_kernel.py).  It stops once s is small enough that
+  the kernel would not soften the rows anyway (s <= 5e-5, against the
+  threshold 2e-4 on 1.000001 s + 1e-4), and reports the relaxation its
+  point really attains.
+
+Rows that every point of the rate box satisfies are left out: the barrier's
+iterates stay inside the box, so they never bind (the same optimum).
 
 Why: the coupled x-y-z problems of the separating rule (6 variables, a few
-hundred rows) took about 400 us each through NumPy's small-array calls,
-DAQP and HiGHS (BENCHMARKS.md); compiled, each problem is solved alone in a
-loop, so a problem's answer does not depend on the batch it is in.
+hundred rows) took about 340 us each through NumPy's small-array calls,
+DAQP and HiGHS, compiled about 46 us (3200 problems of the 16-agent swap,
+docs/avoidance.md, "The coupled problems' route"); each problem is solved
+alone in a loop, so its answer does not depend on the batch it is in.
 
 Only the barrier mode with mu > 0 is compiled (`control.coupled_solver =
 "compiled"` requires it: `kernel.check_route`).  Numba compiles on the first

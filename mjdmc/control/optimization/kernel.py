@@ -34,6 +34,10 @@ worst-case violation of the predicted output bounds, in the output's
 unit); the problem is then solved on the relaxed rows and reports status
 "softened" (the controller counts it as a QP failure).
 
+The barrier mode also exists compiled (`mjdmc.control.optimization.compiled`,
+route "compiled", ours: the same steps one problem at a time, with its own
+QP and LP solvers), the default of the separating rule's coupled problems.
+
 The kernel works on a batch of B problems of one shape at once (masks
 freeze the converged ones, so each problem takes exactly the iterates it
 would take alone); a single problem is a batch of one.  Both engines of the
