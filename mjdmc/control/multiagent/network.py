@@ -47,8 +47,8 @@ class Inbox:
     receiver (E,): which of the A receiving agents (0..A-1) got the message; sender (E,): the
     sending agent's team index; position (E, 3), yaw (E,), stamp (E,); information (E, k) or None;
     prediction: the plans, (E, 3, n_p), or with `plan_of` (E,) (P, 3, n_p) and message e's plan
-    prediction[plan_of[e]] (the broadcast plans, not copied per message), or None.  `plans(index)`
-    reads the messages' plans either way."""
+    prediction[plan_of[e]] (the broadcast plans, not copied per message), or None.  `plan_index(index)`
+    gives the rows of `prediction` that hold the messages' plans either way."""
 
     receiver: np.ndarray
     sender: np.ndarray
@@ -65,10 +65,6 @@ class Inbox:
     def plan_index(self, index: np.ndarray) -> np.ndarray:
         """The rows of `prediction` that hold the plans of the messages `index`."""
         return index if self.plan_of is None else self.plan_of[index]
-
-    def plans(self, index: np.ndarray) -> np.ndarray:
-        """(len(index), 3, n_p) the plans of the messages `index`."""
-        return self.prediction[self.plan_index(index)]
 
     def within(self, receiver_position: np.ndarray, sensing_range: float) -> "Inbox":
         """The messages whose sent position is within `sensing_range` [m] of their receiver's position

@@ -121,10 +121,15 @@ class DmcTeam:
         #: the coupled problems' assembly: in compiled code for the compiled kernel (one group; imports
         #: Numba, and loads or compiles its functions here, not in the first control step)
         self._coupled_builder = coupled_groups
-        if config.coupled_route == COMPILED:
+        #: the compiled kernel, where a route uses it (None: neither does; Numba is not imported)
+        self._solve_compiled = None
+        if COMPILED in (config.coupled_route, config.solver):
             from mjdmc.control.dmc.coupled_assembly import compiled_coupled_groups, warm_up
+            from mjdmc.control.optimization.compiled import solve_moves_compiled
 
-            self._coupled_builder = compiled_coupled_groups
+            if config.coupled_route == COMPILED:
+                self._coupled_builder = compiled_coupled_groups
+            self._solve_compiled = solve_moves_compiled
             warm_up()
         self.problem_hook: ProblemHook | None = None
         #: what carries the messages from `broadcasts` to the inboxes: None, the network delivers every
@@ -252,9 +257,7 @@ class DmcTeam:
             if self.problem_hook is not None and group.batch.rows is not None:
                 self.problem_hook(group, agents)
             if (self.config.coupled_route if group.coupled else self.config.solver) == COMPILED:
-                from mjdmc.control.optimization.compiled import solve_moves_compiled  # (imports Numba)
-
-                solution = solve_moves_compiled(group.batch, self.kernel)
+                solution = self._solve_compiled(group.batch, self.kernel)
             else:
                 solution = solve_moves(group.batch, _Slots(self, agents[group.agent], group.slot), self.kernel)
             a, k, planned = group.axis_moves(solution.moves)

@@ -49,7 +49,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from mjdmc.control.optimization.kernel import COMPILED, KernelSettings, check_route
+from mjdmc.control.optimization.kernel import COMPILED, KernelSettings, check_bounds, check_route
 from mjdmc.control.optimization.problem import BatchSolution, MoveBatch, Rows
 from mjdmc.errors import SimulationError
 
@@ -72,9 +72,7 @@ def solve_moves_compiled(batch: MoveBatch, settings: KernelSettings = KernelSett
     B, n = batch.size, batch.n
     if B == 0:
         return BatchSolution.empty(0, n)
-    if not np.all(batch.lower < batch.upper):
-        b = int(np.flatnonzero(~(batch.lower < batch.upper).all(axis=1))[0])
-        raise SimulationError(f"move bounds are empty: lower {batch.lower[b]} >= upper {batch.upper[b]}")
+    check_bounds(batch)
     if batch.rows is None:
         C, low, high = np.zeros((B, 0, n)), np.zeros((B, 0)), np.zeros((B, 0))
     else:
@@ -577,7 +575,6 @@ def _solve_one(H, c, lower, upper, C, lo, hi, mu, tol, max_newton, interior, ftb
     grad = np.empty(n)
     step = np.empty(n)
     trial_x = np.empty(n)
-    gx = np.empty(C.shape[0])
     lo_s = np.empty(C.shape[0])
     hi_s = np.empty(C.shape[0])
     s_qp = np.empty(n)
@@ -612,7 +609,6 @@ def _solve_one(H, c, lower, upper, C, lo, hi, mu, tol, max_newton, interior, ftb
                     t = 0.0
                     for j in range(n):
                         t += C[row, j] * x[j]
-                    gx[row] = t
                     lo_s[row] = lo_r[row] - t
                     hi_s[row] = hi_r[row] - t
                 if _qp(hinv, grad, C, lo_s, hi_s, norms, active_rows, s_qp):

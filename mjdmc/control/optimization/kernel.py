@@ -63,7 +63,7 @@ INPUT_CONSTRAINT_MODES = ("barrier", "hard")
 #: (`mjdmc.control.optimization.compiled`, ours) instead of through a qpsolvers backend
 COMPILED = "compiled"
 
-__all__ = ["COMPILED", "INPUT_CONSTRAINT_MODES", "KernelSettings", "ProblemSlot", "check_route", "check_solver",
+__all__ = ["COMPILED", "INPUT_CONSTRAINT_MODES", "KernelSettings", "ProblemSlot", "check_bounds", "check_route", "check_solver",
            "solve_moves"]
 
 
@@ -131,14 +131,19 @@ class ProblemSlot:
         return s * (1 + 1e-6) + 1e-4, np.clip(x, lower, upper)
 
 
+def check_bounds(batch: MoveBatch) -> None:
+    """SimulationError naming the first problem whose rate box is empty (lower >= upper somewhere)."""
+    if not np.all(batch.lower < batch.upper):
+        b = int(np.flatnonzero(~(batch.lower < batch.upper).all(axis=1))[0])
+        raise SimulationError(f"move bounds are empty: lower {batch.lower[b]} >= upper {batch.upper[b]}")
+
+
 def solve_moves(batch: MoveBatch, slots: Sequence[ProblemSlot], settings: KernelSettings = KernelSettings()
                 ) -> BatchSolution:
     """Solve the B problems of `batch`; `slots[b]` holds problem b's persistent solvers."""
     if batch.size == 0:
         return BatchSolution.empty(0, batch.n)
-    if not np.all(batch.lower < batch.upper):
-        b = int(np.flatnonzero(~(batch.lower < batch.upper).all(axis=1))[0])
-        raise SimulationError(f"move bounds are empty: lower {batch.lower[b]} >= upper {batch.upper[b]}")
+    check_bounds(batch)
     if settings.mode == "hard":
         return _solve_hard(batch, slots, settings)
     if settings.barrier_weight == 0.0:
