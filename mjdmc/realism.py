@@ -1,12 +1,12 @@
 """What a run adds to the ideal world of the thesis: sensors, radio, faults and air (Chapter 8's questions).
 
-`Realism(scenario, scene, plant, team)` wires, from the scenario's `[sensing]`,
-`[communication]`, `[[faults]]` and `[physics]` air keys:
+`Realism(scenario, scene, plant)` makes, from the scenario's `[sensing]`, `[communication]`,
+`[[faults]]` and `[physics]` air keys:
 
 - the sensing layer between the plant's state and the controller (`mjdmc.sim.sensing`, with an
-  estimator of `mjdmc.control.estimation`), given to `fly` as `sensing`, and the noisy readings of
-  the spheres that move (`mjdmc.sim.moving_obstacles.ObstacleSensor`, `DmcTeam.obstacle_sensor`);
-- the message channel of the DMC team (`mjdmc.control.multiagent.channel`, `DmcTeam.channel`);
+  estimator of `mjdmc.control.estimation`), read by the flight each control step, and the noisy
+  readings of the spheres that move (`mjdmc.sim.moving_obstacles.ObstacleSensor`, `TeamLinks.obstacle_sensor`);
+- the message channel of the team (`mjdmc.control.multiagent.channel`, `TeamLinks.channel`);
 - the faults: `motor_out` before every physics step (`mjdmc.sim.motor_out`), `silent` and
   `frozen` in the channel, `hover` by a failsafe position hold (`mjdmc.control.fallback`), which
   is then the controller that flies;
@@ -42,10 +42,11 @@ from mjdmc.control.estimation import wrap_angle
 from mjdmc.control.fallback import HoverFallback
 from mjdmc.control.feedback.state_feedback import StateFeedback, design_feedback
 from mjdmc.control.multiagent.channel import SENSING_STREAM, Channel
+from mjdmc.control.multiagent.consensus import validate_adjacency
 from mjdmc.control.multiagent.network import Network
-from mjdmc.control.protocol import TeamController
+from mjdmc.control.protocol import TeamController, TeamLinks
 from mjdmc.errors import ConfigError
-from mjdmc.faults import MESSAGE_FAULTS, fault_times
+from mjdmc.faults import MESSAGE_FAULTS, active, fault_times
 from mjdmc.plant.scene import Scene
 from mjdmc.scenario import Scenario
 from mjdmc.sim.aerodynamics import Aerodynamics
@@ -57,49 +58,69 @@ from mjdmc.sim.sensing import StateSensing, make_sensing
 
 
 class Realism:
-    """The sensing, channel, fault and air pieces of one run (module docstring)."""
+    """The sensing, channel, fault and air pieces of one run (module docstring).
 
-    def __init__(self, scenario: Scenario, scene: Scene, plant: Plant, team: TeamController):
+    Built on the run's plant, before its team: the air and the rotor faults attach to the plant's
+    physics steps (`Plant.add_before_step`), the safety among the flying agents to its physics-rate
+    positions (`Plant.add_monitor`); `links` is what the team is built with (its message channels and
+    the moving spheres' sensor, `mjdmc.control.protocol.TeamLinks`); `controller(team)` is the team
+    that flies, with the "hover" failsafe around it."""
+
+    def __init__(self, scenario: Scenario, scene: Scene, plant: Plant):
         n, dt, seed = scene.n_agents, scenario.control.sample_time, scenario.seed
         faults = scenario.faults
         self.faults, self.duration = faults, scenario.duration
-        self.team = team
+        self.scenario, self.scene = scenario, scene
         self.sensing: StateSensing | None = make_sensing(scenario.sensing, plant, dt, seed)
-        if scenario.sensing is not None and len(scene.moving_obstacles) and hasattr(team, "obstacle_sensor"):
-            team.obstacle_sensor = ObstacleSensor(scene, scenario.sensing.position_noise,
-                                                  scenario.sensing.velocity_noise, seed)
+        obstacle_sensor = None
+        if scenario.sensing is not None and len(scene.moving_obstacles):
+            obstacle_sensor = ObstacleSensor(scene, scenario.sensing.position_noise, scenario.sensing.velocity_noise,
+                                             seed)
         self.motor_out = MotorOut(scene, faults) if any(f.kind == "motor_out" for f in faults) else None
         self.aero = Aerodynamics(scene, scenario.aero, seed) if scenario.aero.enabled else None
         for hook in (self.motor_out, self.aero):  # the air sees the failed rotor's zero thrust
             if hook is not None:
-                plant.before_step.append(hook.before_step)
+                plant.add_before_step(hook.before_step)
         self.stopped = fault_times(faults, "motor_out", n)
+        self.hover_times = fault_times(faults, "hover", n)
         self.flying = None
         if np.isfinite(self.stopped).any():
             self.flying = FlyingDistances(scene, 2 * scenario.avoidance.safety_radius, self.stopped)
-            plant.monitors.append(self.flying)
+            plant.add_monitor(self.flying)
         self.channel: Channel | None = None
         self.range_channel: Channel | None = None
-        message_faults = [f for f in faults if f.kind in MESSAGE_FAULTS]
-        if not scenario.communication.ideal or message_faults:
-            if not (hasattr(team, "channel") and hasattr(team, "network")):
-                key = "communication" if not scenario.communication.ideal else \
-                    f"faults.{faults.index(message_faults[0]) + 1}.kind"
-                raise ConfigError(f"{key}: the controller {scenario.controller!r} sends no messages (only the DMC "
-                                  f"team's go through the channel)")
-            self.channel = Channel(team.network, scenario.communication, dt, seed, faults,
+        #: the scenario key that asks for a channel (None: every message arrives at once)
+        self.channel_key = channel_key(scenario)
+        self.network = Network(validate_adjacency(scenario.adjacency, n))
+        if self.channel_key is not None:
+            self.channel = Channel(self.network, scenario.communication, dt, seed, faults,
                                    true_positions=lambda: plant.observe().position)
-            team.channel = self.channel
-            if getattr(team, "sensing_range", None) is not None:  # range sensing: every pair, its own losses
+            if scenario.avoidance.neighbours == "range":  # range sensing: every pair, its own losses
                 everyone = np.ones((n, n)) - np.eye(n)
                 self.range_channel = Channel(Network(everyone), scenario.communication, dt, seed, faults,
                                              true_positions=lambda: plant.observe().position, stream=SENSING_STREAM)
-                team.range_channel = self.range_channel
-        self.controller: TeamController = team
-        if any(f.kind == "hover" for f in faults):
-            quad = scene.quad
-            self.controller = HoverFallback(team, faults, StateFeedback(design_feedback(quad.mass, quad.gravity)),
-                                            scenario.control.limits, n)
+        self.links = TeamLinks(channel=self.channel, range_channel=self.range_channel, obstacle_sensor=obstacle_sensor)
+        #: whether the team flown sends the consensus messages (`messages` of the metrics; None otherwise)
+        self.messaging = False
+
+    def controller(self, team: TeamController, linked: bool, messaging: bool) -> TeamController:
+        """The controller that flies: `team` (built with `links` if `linked`; sending the consensus
+        messages over the graph if `messaging`), with the "hover" failsafe around it under hover faults.
+        A one-line ConfigError naming the key that asks for a channel if `team` was built without one."""
+        if self.channel_key is not None and not linked:
+            raise ConfigError(f"{self.channel_key}: the controller {self.scenario.controller!r} as flown has no "
+                              f"message channel (a controller factory that takes `links`, as the DMC team's, gets "
+                              f"one; a controller given as an object does not)")
+        self.messaging = messaging
+        if not np.isfinite(self.hover_times).any():
+            return team
+        quad = self.scene.quad
+        return HoverFallback(team, self.faults, StateFeedback(design_feedback(quad.mass, quad.gravity)),
+                             self.scenario.control.limits, self.scene.n_agents)
+
+    def hovering(self, time: float) -> np.ndarray:
+        """(N,) whether each agent is held by the "hover" failsafe at `time` [s]."""
+        return active(self.hover_times, time)
 
     def arrays(self) -> dict[str, np.ndarray]:
         """The time series the realism adds to the trajectory (`estimated_*` with sensing)."""
@@ -138,28 +159,23 @@ class Realism:
             if self.range_channel is not None:
                 summary["range_sensed"] = self.range_channel.stats.summary()
             return summary
-        network = getattr(self.team, "network", None)
-        if network is None:
+        if not self.messaging:
             return None
-        edges = int(np.sum(network.degree)) * steps
+        edges = int(np.sum(self.network.degree)) * steps
         return {"sent": edges, "delivered": edges, "lost": 0, "out_of_range": 0, "silenced": 0,
                 "age_mean_s": 0.0 if edges else None, "age_max_s": 0.0 if edges else None,
                 "edge_steps_without_message": 0}
 
 
-def configured_keys(scenario: Scenario) -> list[str]:
-    """The scenario keys of this module that are not at their defaults (e.g. `["sensing", "faults"]`)."""
-    keys = []
-    if scenario.sensing is not None:
-        keys.append("sensing")
+def channel_key(scenario: Scenario) -> str | None:
+    """The scenario key that asks for a message channel (a radio that is not ideal, or the first
+    message fault: `faults.K.kind`); None: every message arrives at once."""
     if not scenario.communication.ideal:
-        keys.append("communication")
-    if scenario.faults:
-        keys.append("faults")
-    if scenario.aero.enabled:
-        keys.append("physics.wind" if scenario.aero.air else
-                    "physics.ground_effect" if scenario.aero.ground_effect else "physics.downwash")
-    return keys
+        return "communication"
+    for k, fault in enumerate(scenario.faults, start=1):
+        if fault.kind in MESSAGE_FAULTS:
+            return f"faults.{k}.kind"
+    return None
 
 
 def estimation_error(trajectory: dict) -> dict[str, float]:

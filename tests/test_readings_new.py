@@ -80,9 +80,9 @@ def _captured_rows(bound: str):
     predictions moving towards each other at 1 m/s."""
     starts = np.array([[0.0, 0.0, 15.0, 0.0], [6.0, 0.0, 15.0, 0.0]])
     avoidance = AvoidanceConfig(method="case2", distance=7.0, directions=("x", "x"), bound=bound)
-    team = build_team(starts, [[0, 1], [1, 0]], FormationConfig(radius=8.0), DmcConfig(), QUAD, avoidance)
     seen = []
-    team.problem_hook = lambda group, agents: seen.append(group)
+    team = build_team(starts, [[0, 1], [1, 0]], FormationConfig(radius=8.0), DmcConfig(), QUAD, avoidance,
+                      problem_hook=lambda group, agents: seen.append(group))
     states = _at_rest(starts)
     team.predictions.values[:, 0, 1:] += np.array([[1.0], [-1.0]]) * 0.05 * np.arange(1, team.design.n_p + 1)
     free = team.predictions.values[:, :, 1:].copy()

@@ -134,20 +134,11 @@ def test_what_the_thesis_models_cannot_fly_is_refused(capsys, override, message)
 
 def test_a_controller_without_messages_cannot_have_a_channel(feedback):
     scenario = load_scenario(CASE2, ["duration=0.1", "communication.delay=0.05"])
-    with pytest.raises(ConfigError, match="communication: the controller 'dmc' sends no messages"):
+    with pytest.raises(ConfigError, match="communication: the controller .dmc. as flown has no message channel"):
         simulate(scenario, controller=hold(feedback, np.array(scenario.starts)))
     silent = load_scenario(CASE2, ["duration=0.1", 'faults=[{agent = 2, time = 0.0, kind = "silent"}]'])
     with pytest.raises(ConfigError, match="faults.1.kind: the controller"):
         simulate(silent, controller=hold(feedback, np.array(silent.starts)))
-
-
-def test_the_environments_refuse_what_they_do_not_fly():
-    from mjdmc.envs import parallel_env
-
-    with pytest.raises(ConfigError, match="sensing: not flown by the environments"):
-        parallel_env(load_scenario(CASE2, ["sensing.position_noise=0.05"]))
-    with pytest.raises(ConfigError, match="physics.wind: not flown by the environments"):
-        parallel_env(load_scenario(CASE2, ["physics.wind=[1.0, 0.0, 0.0]"]))
 
 
 def test_keys_reach_the_scenario():

@@ -147,8 +147,7 @@ def closed_loop(n: int, timestep: float, duration: float, scene: str = "crowded"
 def record_constrained(n: int, timestep: float, duration: float, scene: str = "crowded") -> list:
     """The problems with an active output constraint of one run, in order, one at a time: (slot key
     (agent, slot), the problem as a batch of one), recorded through the DMC team's problem hook."""
-    from mjdmc.control.multiagent.team import build_team
-    from mjdmc.plant.quad import load_quad_params
+    from mjdmc.control.multiagent.team import dmc_controller
     from mjdmc.run import simulate
 
     scenario = ring_scenario(n, timestep, duration, scene)
@@ -158,11 +157,7 @@ def record_constrained(n: int, timestep: float, duration: float, scene: str = "c
         for p in range(group.batch.size):
             recorded.append(((int(agents[group.agent[p]]), int(group.slot[p])), group.batch.take([p])))
 
-    team = build_team(np.array(scenario.flown_starts()), np.array(scenario.adjacency), scenario.formation,
-                      scenario.control, load_quad_params(), scenario.avoidance,
-                      np.array([o.center for o in scenario.obstacles]), np.array([o.radius for o in scenario.obstacles]))
-    team.problem_hook = record
-    simulate(scenario, controller=team)
+    simulate(scenario, controller=lambda flown, built, links: dmc_controller(flown, built, links, problem_hook=record))
     return recorded
 
 

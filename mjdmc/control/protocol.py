@@ -9,10 +9,16 @@ recording read only this, never a controller's internals, so a controller
 that is not ours flies with the same outputs (fields it cannot fill are
 None).  Controllers are registered by name (`register_controller`) and
 chosen with the scenario key `controller` (default "dmc").
+
+A factory that takes a `links` keyword (`TeamLinks`) is handed, when the flight builds it, what
+carries its messages (the radio of `[communication]` and the message faults) and what reads the
+moving spheres (`[sensing]`); a factory without it flies only where every message would arrive at
+once (`mjdmc.realism` refuses a radio for it in one line).
 """
 
 from __future__ import annotations
 
+import inspect
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, Protocol, runtime_checkable
@@ -59,13 +65,41 @@ def telemetry_of(controller: TeamController) -> StepTelemetry:
     return report() if callable(report) else StepTelemetry()
 
 
-#: factory(scenario: mjdmc.scenario.Scenario, scene: mjdmc.plant.scene.Scene) -> TeamController
+@dataclass(frozen=True)
+class TeamLinks:
+    """What a flight hands a team controller as it is built (its factory's `links` keyword).
+
+    Attributes:
+        channel: carries the consensus messages (`transmit(sent)`, `deliver(agents)`,
+            `mjdmc.control.multiagent.channel.Channel`); None: every message is delivered at once.
+        range_channel: with range sensing, the range-sensed messages over every pair of agents;
+            None: they come at once from what is sent.
+        obstacle_sensor: reads the spheres that move, `read(time, positions (N, 3))` -> (centres,
+            velocities) (N, K, 3) per agent (`mjdmc.sim.moving_obstacles.ObstacleSensor`); None: exact.
+    """
+
+    channel: Any = None
+    range_channel: Any = None
+    obstacle_sensor: Any = None
+
+
+def takes_links(factory: Callable) -> bool:
+    """Whether `factory` accepts the `links` keyword (`TeamLinks`)."""
+    try:
+        parameters = inspect.signature(factory).parameters
+    except (TypeError, ValueError):
+        return False
+    return "links" in parameters or any(p.kind is p.VAR_KEYWORD for p in parameters.values())
+
+
+#: factory(scenario: mjdmc.scenario.Scenario, scene: mjdmc.plant.scene.Scene[, links: TeamLinks]) -> TeamController
 ControllerFactory = Callable[[Any, Any], TeamController]
 _CONTROLLERS: Registry[ControllerFactory] = Registry("controller", "controller")
 
 
 def register_controller(name: str, factory: ControllerFactory | None = None, *, replace: bool = False):
-    """Register `factory(scenario, scene) -> TeamController` as controller `name` (usable as a decorator)."""
+    """Register `factory(scenario, scene) -> TeamController` as controller `name` (usable as a decorator); a
+    factory that also takes `links` (`TeamLinks`) gets the flight's message transport when it is built."""
     register = _CONTROLLERS.decorator(name, lambda f: f, replace)
     return register if factory is None else register(factory)
 

@@ -17,17 +17,20 @@ import numpy as np
 
 from mjdmc.control.multiagent.outsiders import held_messages
 from mjdmc.control.multiagent.team import DmcTeam, dmc_controller
-from mjdmc.control.protocol import StepTelemetry
+from mjdmc.control.protocol import StepTelemetry, TeamLinks
 from mjdmc.plant.scene import Scene
 from mjdmc.plant.state import AgentStates
 from mjdmc.scenario import Scenario
 
 
 class DmcAgents:
-    """The agents `dmc` (team indices) of a scenario flown by DMC among agents flown by others."""
+    """The agents `dmc` (team indices) of a scenario flown by DMC among agents flown by others: a
+    `TeamController` whose commands of the others are 0 (the caller's take their place,
+    `mjdmc.sim.loop.Override`)."""
 
-    def __init__(self, scenario: Scenario, scene: Scene, dmc: np.ndarray):
-        self.team: DmcTeam = dmc_controller(scenario, scene)
+    def __init__(self, scenario: Scenario, scene: Scene, dmc: np.ndarray, links: TeamLinks = TeamLinks()):
+        self.team: DmcTeam = dmc_controller(scenario, scene, links=links)
+        self.network = self.team.network
         self.dmc = np.asarray(dmc, dtype=int)
         self.others = np.setdiff1d(np.arange(scene.n_agents), self.dmc)
 
@@ -36,6 +39,12 @@ class DmcAgents:
         sent = self.team.broadcasts(time, states)
         sent = held_messages(sent, self.others, states.position[self.others], states.euler[self.others, 2])
         return self.team.step_agents(time, states, self.dmc, sent)
+
+    def compute(self, time: float, states: AgentStates) -> np.ndarray:
+        """(N, 4) axis inputs: the DMC agents' commands, 0 for the others."""
+        u = np.zeros((states.n_agents, 4))
+        u[self.dmc] = self.commands(time, states)
+        return u
 
     def telemetry(self) -> StepTelemetry:
         """The last step's telemetry over the team: NaN (solve time, desired) or False for the others."""
@@ -47,3 +56,10 @@ class DmcAgents:
         active[self.others] = False
         return StepTelemetry(solve_time=solve_time, constraint_active=active, desired=desired,
                              predictions=report.predictions, counters=report.counters)
+
+
+class NoAgents:
+    """The controller of an environment whose agents are all the caller's: every command 0 (replaced)."""
+
+    def compute(self, time: float, states: AgentStates) -> np.ndarray:
+        return np.zeros((states.n_agents, 4))

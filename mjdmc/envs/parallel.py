@@ -1,10 +1,16 @@
 """A PettingZoo `ParallelEnv` over a scenario's scene and plant (docs/envs.md).
 
-One `step` is one control period delta of the scenario: every caller agent's action and every DMC
-agent's command (`mjdmc.envs.mixed`) are held over it, and the plant integrates it in whole
-physics steps (`Plant.apply` / `Plant.advance`, the same calls as `mjdmc.sim.loop.fly`, with the
-same contact and distance monitors).  Observations: `mjdmc.envs.observation`; actions:
-`mjdmc.envs.actions`; rewards: `mjdmc.envs.reward`.
+One `step` is one control period delta of the scenario, flown by the scenario's `mjdmc.flight.Flight`:
+every caller agent's action (`mjdmc.sim.loop.Override`) and every DMC agent's command
+(`mjdmc.envs.mixed`) are held over it, and the plant integrates it in whole physics steps, with the
+same contact and distance monitors, sensors, radio, faults and air as `mjdmc run`.  Observations:
+`mjdmc.envs.observation`; actions: `mjdmc.envs.actions`; rewards: `mjdmc.envs.reward`.
+
+Under `[sensing]` the caller's agents observe what the sensors report (`Flight.seen`, the state the
+DMC agents fly on; rotor actions are converted with it), while the termination, the rewards and
+`state()` read the true state.  The message slots of an observation hold the senders' positions as
+sensed now, not the radio's delayed or lost messages (those reach the DMC agents only).  An agent
+held by a "hover" fault keeps its failsafe whatever the caller commands it.
 
 An episode ends for every agent at once: terminated by a MuJoCo contact (quad-quad or
 quad-obstacle, not the ground) or a flip (|roll| or |pitch| > pi/2 of any agent, DMC agents
@@ -13,8 +19,6 @@ included), truncated at the scenario's duration.
 
 from __future__ import annotations
 
-import dataclasses
-import time as clock
 from collections.abc import Mapping
 from pathlib import Path
 
@@ -23,21 +27,17 @@ import numpy as np
 from mjdmc.envs.actions import action_space, agent_action, axis_inputs_of_forces, check_action, clip_actions
 from mjdmc.envs.agents import agent_indices, agent_names
 from mjdmc.envs.dependencies import Box, ParallelEnv
-from mjdmc.envs.mixed import DmcAgents
+from mjdmc.envs.mixed import DmcAgents, NoAgents
 from mjdmc.envs.observation import ObservationLayout
 from mjdmc.envs.reward import RewardFunction, StepOutcome, formation_reward
 from mjdmc.envs.screen import RENDER_MODES, Screen, check_render_mode
 from mjdmc.errors import ConfigError, MjdmcError
-from mjdmc.control.protocol import StepTelemetry
+from mjdmc.flight import Flight
 from mjdmc.plant.quad import load_quad_params
-from mjdmc.plant.scene import SceneConfig, build_scene
-from mjdmc.plant.state import AgentStates
-from mjdmc.realism import configured_keys
-from mjdmc.run import TelemetryLog
+from mjdmc.realism import channel_key
 from mjdmc.scenario import Scenario, load_scenario
-from mjdmc.sim.loop import Trajectory, whole_periods
-from mjdmc.sim.metrics import flipped_agents, formation_error, summarise
-from mjdmc.sim.plant import make_plant
+from mjdmc.sim.loop import Override, whole_periods
+from mjdmc.sim.metrics import flipped_agents, formation_error
 
 FLIP_ANGLE = np.pi / 2  # [rad] |roll| or |pitch| beyond it: the body turned upside down
 STATE_SIZE = 12  # per agent in `state()`: position, velocity, Euler angles, their rates
@@ -69,15 +69,15 @@ class MjdmcParallelEnv(ParallelEnv):
         self.render_mode = check_render_mode(render_mode)
         self.scenario = scenario = as_scenario(scenario)
         n = len(scenario.starts)
-        unsupported = configured_keys(scenario)
-        if unsupported:
-            raise ConfigError(f"{unsupported[0]}: not flown by the environments (yet): sensors, radio, faults and air "
-                              f"are `mjdmc run`'s and the campaigns' (mjdmc.realism)")
         self.action_kind = check_action(action, scenario.plant)
         if reward is not None and not callable(reward):
             raise ConfigError(f"reward: expected a callable reward(outcome) -> {{agent: float}}, got {reward!r:.60}")
         self.reward_function = reward if reward is not None else formation_reward
         self._dmc = agent_indices(dmc_agents, n, "dmc_agents")
+        radio = channel_key(scenario)
+        if radio is not None and not len(self._dmc):
+            raise ConfigError(f"{radio}: no agent of this environment flies by DMC, and only DMC agents' messages go "
+                              f"through the radio (name some in dmc_agents)")
         self._own = np.setdiff1d(np.arange(n), self._dmc)
         self.team_agents = tuple(agent_names(n))
         self.dmc_agents = [self.team_agents[i] for i in self._dmc]
@@ -102,6 +102,7 @@ class MjdmcParallelEnv(ParallelEnv):
         self._screen = None  # what render() draws with, made at the first episode's reset
         self._rng = np.random.default_rng(scenario.seed)
         self._episodes = 0
+        self._flight = Flight(scenario, controller=self._team)
         self._plant = None
         self.flown: Scenario | None = None
 
@@ -127,24 +128,20 @@ class MjdmcParallelEnv(ParallelEnv):
         else:
             episode_seed = int(self._rng.integers(2 ** 31 - 1))
         self._episodes += 1
-        self.flown = flown = dataclasses.replace(self.scenario, seed=episode_seed)
-        self.scene = scene = build_scene(SceneConfig(starts=flown.flown_starts(), obstacles=flown.obstacles,
-                                                     timestep=flown.timestep,
-                                                     safety_radius=flown.avoidance.safety_radius))
-        self.safety_distance = 2 * flown.avoidance.safety_radius
-        self._plant = make_plant(flown.plant, scene, control_period=flown.control.sample_time,
-                                 safety_distance=self.safety_distance, mixer=flown.mixer)
-        self._dmc_team = DmcAgents(flown, scene, self._dmc) if len(self._dmc) else None
-        self._states = self._plant.observe()
-        self._count = 0
+        flight = self._flight
+        flight.reset(episode_seed)
+        self.flown, self.scene, self._plant = flight.scenario, flight.scene, flight.plant
+        self.safety_distance = 2 * self.flown.avoidance.safety_radius
         self._over = False
-        self._log = Trajectory()
-        self._telemetry = TelemetryLog(scene.n_agents)
-        self._wall = 0.0
         self.agents = list(self.possible_agents)
         self._start_screen()
-        observations = {a: self.layout.observe(self._index[a], self._states) for a in self.agents}
+        seen = flight.seen
+        observations = {a: self.layout.observe(self._index[a], seen) for a in self.agents}
         return observations, {a: self._progress() for a in self.agents}
+
+    def _team(self, scenario: Scenario, scene, links):
+        """The episode's controller: the DMC agents among the caller's (`mjdmc.envs.mixed`)."""
+        return DmcAgents(scenario, scene, self._dmc, links) if len(self._dmc) else NoAgents()
 
     def step(self, actions: Mapping[str, np.ndarray]):
         """Fly one control period with the caller agents' `actions` ({agent: (4,) action})."""
@@ -152,45 +149,31 @@ class MjdmcParallelEnv(ParallelEnv):
             raise MjdmcError("step: call reset() first")
         if self._over:
             raise MjdmcError("step: the episode is over (terminated or truncated); call reset()")
-        tic = clock.perf_counter()
         own, out_of_range = self._caller_actions(actions)
-        plant, states = self._plant, self._states
-        now = plant.time
-        u = np.zeros((len(self.team_agents), 4))
-        telemetry = StepTelemetry()
-        if self._dmc_team is not None:
-            u[self._dmc] = self._dmc_team.commands(now, states)
-            telemetry = self._dmc_team.telemetry()
-        rotor = self.action_kind == "rotor"
-        if len(self._own):
-            u[self._own] = axis_inputs_of_forces(own, states.take(self._own), self.quad) if rotor else own
-        mix = plant.apply(u, states)
-        forces = mix.forces
-        if rotor and len(self._own):  # the caller's forces go to the motors as they are
-            forces = forces.copy()
-            forces[self._own] = own
-            plant.apply_rotor_forces(forces)
-            plant.saturated_rotor_commands += out_of_range - int(mix.saturated[self._own].sum())
-        self._record(now, states, u, forces, telemetry)
+        flight, plant = self._flight, self._plant
+        if self.action_kind == "rotor":  # the caller's forces go to the motors as they are
+            override = Override(self._own, axis_inputs_of_forces(own, flight.seen.take(self._own), self.quad),
+                                rotor_forces=own, out_of_range=out_of_range)
+        else:
+            override = Override(self._own, own)
         contacts = plant.contacts.counts
         touched = contacts.quad_steps + contacts.obstacle_steps
-        plant.advance()
-        self._count += 1
-        self._states = states = plant.observe()
+        flight.step(override)
+        states = flight.states
         contact = contacts.quad_steps + contacts.obstacle_steps > touched
         flipped = np.abs(states.euler[:, :2]).max(axis=1) > FLIP_ANGLE
         terminated = bool(contact or flipped.any())
-        truncated = self._count >= self.steps
+        truncated = flight.count >= self.steps
         outcome = StepOutcome(time=plant.time, agents=self.team_agents, states=states,
                               formation_error=float(formation_error(states.position[None], self.formation_offsets,
                                                                     self.altitudes)[0]),
                               pair_distances=_pair_distances(states.position), safety_distance=self.safety_distance,
                               contact=contact, flipped=flipped, terminated=terminated,
-                              steps_left=self.steps - self._count)
+                              steps_left=self.steps - flight.count)
         rewards = self._rewards(outcome)
         live = self.agents
-        observations = {a: self.layout.observe(self._index[a], states) for a in live}
-        self._wall += clock.perf_counter() - tic
+        seen = flight.seen
+        observations = {a: self.layout.observe(self._index[a], seen) for a in live}
         if self._screen is not None:
             self._screen.step(plant.time, states)
         infos = {a: self._progress() for a in live}
@@ -207,7 +190,7 @@ class MjdmcParallelEnv(ParallelEnv):
         pitch, yaw [rad] and their rates [rad/s], 12 numbers each."""
         if self._plant is None:
             raise MjdmcError("state: call reset() first")
-        s = self._states
+        s = self._flight.states
         return np.concatenate([s.position, s.velocity, s.euler, s.euler_rates], axis=1).reshape(-1)
 
     def render(self) -> np.ndarray | None:
@@ -216,12 +199,14 @@ class MjdmcParallelEnv(ParallelEnv):
         None: nothing (None)."""
         if self._plant is None:
             raise MjdmcError("render: call reset() first")
-        return self._screen.frame(self._states) if self._screen is not None else None
+        return self._screen.frame(self._flight.states) if self._screen is not None else None
 
     def close(self) -> None:
         if self._screen is not None:
             self._screen.close()
             self._screen = None
+        if self._plant is not None:
+            self._flight.close()
         self._plant = None
         self.agents = []
 
@@ -232,7 +217,7 @@ class MjdmcParallelEnv(ParallelEnv):
             self._screen = None
         if self.render_mode is not None:
             self._screen = Screen(self.render_mode, self.flown, self.scene, self._plant)
-            self._screen.step(self._plant.time, self._states)
+            self._screen.step(self._plant.time, self._flight.states)
 
     # -- what the environment tells besides the API --------------------------------------
     @property
@@ -248,20 +233,19 @@ class MjdmcParallelEnv(ParallelEnv):
         """The episode's time series so far, with the arrays and meaning of `mjdmc.run.RunResult.trajectory`
         (one row per step flown; the caller's agents' solve time and desired position are NaN; in
         rotor mode their `inputs` are the axis inputs equivalent to their forces)."""
-        traj = self._log.arrays()
-        traj.update(self._telemetry.arrays())
-        return traj
+        if self._plant is None or self._flight.count == 0:
+            return {}
+        return self._flight.trajectory()
 
     def metrics(self) -> dict:
-        """The episode's metrics so far (`mjdmc.sim.metrics.summarise`; solve times over the DMC agents;
-        `wall_time_s` the time spent in `step`)."""
-        if self._plant is None or self._count == 0:
+        """The episode's metrics so far (`mjdmc.flight.Flight.metrics`: `mjdmc.sim.metrics.summarise` and the
+        realism's; solve times over the DMC agents; `wall_time_s` the time spent flying the steps)."""
+        if self._plant is None or self._flight.count == 0:
             raise MjdmcError("metrics: no step flown yet")
         traj = self.trajectory()
         traj["solve_time"] = traj["solve_time"][:, self._dmc]
         flown = self.flown
-        metrics = summarise(flown.name, traj, self._plant, self.formation_offsets, self.altitudes, self._wall,
-                            self._telemetry.counters())
+        metrics = self._flight.metrics(traj)
         metrics.update(controller="env", action=self.action_kind, dmc_agents=list(self.dmc_agents),
                        caller_agents=list(self.possible_agents), seed=flown.seed, start_jitter_m=flown.start_jitter)
         return metrics
@@ -287,17 +271,6 @@ class MjdmcParallelEnv(ParallelEnv):
         space = self.action_spaces[self.possible_agents[0]]
         return clip_actions(space, np.array(rows))
 
-    def _record(self, now: float, states: AgentStates, u: np.ndarray, forces: np.ndarray,
-                telemetry: StepTelemetry) -> None:
-        log = self._log
-        log.time.append(now)
-        log.position.append(states.position)
-        log.velocity.append(states.velocity)
-        log.euler.append(states.euler)
-        log.inputs.append(u)
-        log.rotor_forces.append(forces)
-        self._telemetry.append(telemetry)
-
     def _rewards(self, outcome: StepOutcome) -> dict[str, float]:
         given = self.reward_function(outcome)
         rewards = {}
@@ -314,7 +287,7 @@ class MjdmcParallelEnv(ParallelEnv):
 
     def _progress(self) -> dict:
         """The run's metrics so far that cost nothing to keep (infos of every step)."""
-        plant, states = self._plant, self._states
+        plant, states = self._plant, self._flight.states
         dist, contacts = plant.distances, plant.contacts.counts
         return {"time_s": plant.time,
                 "formation_error_m": float(formation_error(states.position[None], self.formation_offsets,

@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from mjdmc.errors import SimulationError
+from mjdmc.errors import ConfigError, SimulationError
 from mjdmc.plant.actuation import Actuation
 from mjdmc.plant.mixer import MixResult
 from mjdmc.plant.scene import Scene
@@ -64,6 +64,8 @@ class ModelPlant:
         self._inputs = np.zeros((scene.n_agents, 4))
         self._steps = 0
         self._samples = np.empty((self.substeps, scene.n_agents, 3))
+        #: fed like `distances` with each period's physics-rate samples (`add_monitor`)
+        self.monitors: list = []
 
     @property
     def time(self) -> float:
@@ -82,8 +84,17 @@ class ModelPlant:
         self.saturated_rotor_commands += int(mix.saturated.sum())
         return MixResult(forces=mix.requested, requested=mix.requested, saturated=mix.saturated)
 
+    def add_before_step(self, hook) -> None:
+        """Refused: the thesis' models have no bodies for a physics-step hook to act on (`ConfigError`)."""
+        raise ConfigError(f"plant: {self.kind!r} has no physics bodies for a hook before each physics step "
+                          f"(external forces and rotor faults need plant = 'mujoco')")
+
+    def add_monitor(self, monitor) -> None:
+        """Feed `monitor.update_batch(times, positions)` every control period's physics-rate positions."""
+        self.monitors.append(monitor)
+
     def advance(self) -> None:
-        """Integrate one control period in physics steps; distances see every step."""
+        """Integrate one control period in physics steps; distances and monitors see every step."""
         start = self.time
         samples = self._samples
         for k in range(self.substeps):
@@ -92,6 +103,8 @@ class ModelPlant:
         self._steps += self.substeps
         times = (self._steps - self.substeps + 1 + np.arange(self.substeps)) * self.timestep
         self.distances.update_batch(times, samples)
+        for monitor in self.monitors:
+            monitor.update_batch(times, samples)
         if not np.all(np.isfinite(self.state)):
             raise SimulationError(f"the {self.kind} model diverged in the control period from t = {start:.3f} s "
                                   "(non-finite state)")

@@ -10,6 +10,7 @@ meaning and feeds the same `DistanceMonitor`.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Protocol
 
 import numpy as np
@@ -28,6 +29,14 @@ PLANTS = ("mujoco", "linear", "nonlinear")
 
 class HasContactCounts(Protocol):
     counts: ContactCounts
+
+
+class PhysicsMonitor(Protocol):
+    """Watches the positions of every physics step (e.g. `mjdmc.sim.flying.FlyingDistances`)."""
+
+    def update_batch(self, times: np.ndarray, positions: np.ndarray) -> None:
+        """`times` (S,) [s] of one control period's physics steps, `positions` (S, N, 3) [m] after each."""
+        ...
 
 
 class Plant(Protocol):
@@ -66,6 +75,15 @@ class Plant(Protocol):
 
     def advance(self) -> None:
         """Integrate one control period."""
+        ...
+
+    def add_before_step(self, hook: Callable[[], None]) -> None:
+        """Call `hook()` before every physics step, after the hooks added before it (external forces,
+        rotor faults); a plant without physics bodies refuses it (`ConfigError`)."""
+        ...
+
+    def add_monitor(self, monitor: PhysicsMonitor) -> None:
+        """Feed `monitor` every control period's physics-rate positions, as `distances` is fed."""
         ...
 
 

@@ -58,12 +58,12 @@ class Simulation:
         self.contacts = ContactMonitor(scene)
         self.distances = DistanceMonitor(scene, safety_distance)
         self.saturated_rotor_commands = 0
-        #: called before every physics step: the moving spheres' motion, external forces and rotor faults
-        #: (`mjdmc.realism`)
+        #: called before every physics step, in order: the moving spheres' motion, then what
+        #: `add_before_step` adds (external forces, rotor faults)
         self.before_step: list[Callable[[], None]] = []
         if len(scene.moving_obstacles):
             self.before_step.append(ObstacleMotion(scene).before_step)
-        #: fed like `distances` with each period's physics-rate samples (`update_batch(times, positions)`)
+        #: fed like `distances` with each period's physics-rate samples (`add_monitor`)
         self.monitors: list = []
         self._ctrl = scene.actuator_ids.reshape(-1)
         # the physics steps compute no sensors: nothing reads them there (`mjdmc.sim.sensing.MujocoSensors`
@@ -92,6 +92,14 @@ class Simulation:
     def apply_rotor_forces(self, forces: np.ndarray) -> None:
         """Hold (N, 4) rotor forces [N] directly (no mixing, clipped by ctrlrange)."""
         self.scene.data.ctrl[self._ctrl] = np.asarray(forces, dtype=float).reshape(-1)
+
+    def add_before_step(self, hook: Callable[[], None]) -> None:
+        """Call `hook()` before every physics step, after the hooks added before it."""
+        self.before_step.append(hook)
+
+    def add_monitor(self, monitor) -> None:
+        """Feed `monitor.update_batch(times, positions)` every control period's physics-rate positions."""
+        self.monitors.append(monitor)
 
     def advance(self) -> None:
         """Integrate one control period; the monitors see every physics step (distances are

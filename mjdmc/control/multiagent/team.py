@@ -67,7 +67,7 @@ from mjdmc.control.multiagent.consensus import consensus_update, validate_adjace
 from mjdmc.control.multiagent.formation import FormationConfig
 from mjdmc.control.multiagent.network import Broadcasts, Inbox, Network
 from mjdmc.control.optimization.kernel import COMPILED, ProblemSlot, solve_moves
-from mjdmc.control.protocol import COUNTERS, StepTelemetry, register_controller
+from mjdmc.control.protocol import COUNTERS, StepTelemetry, TeamLinks, register_controller
 from mjdmc.errors import ConfigError
 from mjdmc.plant.quad import QuadParams
 from mjdmc.plant.state import AgentStates
@@ -92,14 +92,16 @@ class DmcTeam:
                  obstacle_centers: np.ndarray | None = None, obstacle_radii: np.ndarray | None = None,
                  sensing_range: float | None = None, goals: np.ndarray | None = None, lead: float = 3.0,
                  moving: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None, obstacle_range: float = np.inf,
-                 bound: str = "prediction"):
+                 bound: str = "prediction", links: TeamLinks = TeamLinks(), problem_hook: ProblemHook | None = None):
         """`sensing_range` [m]: the rule knows every agent within it (None: its in-neighbours);
         `goals` (N, 3) [m]: absolute goals instead of consensus (None: consensus over the graph), each
         approached with a desired position at most `lead` [m] ahead (`FormationConfig`); `moving`:
         (centres at t = 0 (K, 3) [m], velocities (K, 3) [m/s], radii (K,) [m]) of the spheres that move,
         known within `obstacle_range` [m] of their surface; `bound`: what the rule's rows bound
         (`AvoidanceConfig.bound`): "prediction", y_hat = free + G du, or "moves", the moves' own effect
-        from the measured output, y_m + G du."""
+        from the measured output, y_m + G du; `links`: the message channels and the moving spheres' sensor
+        (`TeamLinks`; default: every message at once, exact spheres); `problem_hook`: called with each group
+        of constrained problems before it is solved (`ProblemHook`)."""
         self.design = design
         self.config = config = design.config
         self.network = network
@@ -153,19 +155,18 @@ class DmcTeam:
                 self._load_compiled()
             else:  # a rule whose rows weigh one axis each: Numba is loaded only if coupled rows come all the same
                 self._coupled_builder = self._load_compiled_then_build
-        self.problem_hook: ProblemHook | None = None
+        self.problem_hook = problem_hook
         self._moving = moving
         self._obstacle_range = obstacle_range
-        #: reads the moving spheres: `read(time, positions (N, 3))` -> (centres, velocities) (N, K, 3) per agent
-        #: (set by `mjdmc.realism` under `[sensing]`); None: exact
-        self.obstacle_sensor = None
+        #: reads the moving spheres (`TeamLinks.obstacle_sensor`); None: exact
+        self.obstacle_sensor = links.obstacle_sensor
         self._moving_now: MovingSpheres | None = None
-        #: what carries the messages from `broadcasts` to the inboxes: None, the network delivers every
-        #: message at once; a `mjdmc.control.multiagent.channel.Channel` delays, loses and drops them
-        self.channel = None
-        #: with range sensing and a channel: the channel of the range-sensed avoidance messages, over every
-        #: pair of agents (set by `mjdmc.realism`); None, they come at once from what is sent
-        self.range_channel = None
+        #: what carries the messages from `broadcasts` to the inboxes (`TeamLinks.channel`): None, the
+        #: network delivers every message at once; a channel delays, loses and drops them
+        self.channel = links.channel
+        #: with range sensing: the channel of the range-sensed avoidance messages over every pair of agents
+        #: (`TeamLinks.range_channel`); None, they come at once from what is sent
+        self.range_channel = links.range_channel
         self._solve_time = np.zeros((n, 4))
         self._active = np.zeros((n, 3), dtype=bool)
         # "deadlocks" only once the rule reports some (None in the metrics for rules that detect none)
@@ -419,14 +420,15 @@ class _Slots:
 
 def build_team(starts: np.ndarray, adjacency, formation: FormationConfig, config: DmcConfig, quad: QuadParams,
                avoidance: AvoidanceConfig = AvoidanceConfig(), obstacle_centers: np.ndarray | None = None,
-               obstacle_radii: np.ndarray | None = None, obstacle_velocities: np.ndarray | None = None) -> DmcTeam:
+               obstacle_radii: np.ndarray | None = None, obstacle_velocities: np.ndarray | None = None,
+               links: TeamLinks = TeamLinks(), problem_hook: ProblemHook | None = None) -> DmcTeam:
     """One DMC agent per start pose (x, y, z, psi), wired by `adjacency` (a_ij = 1: i receives from j).
 
     With avoidance, each agent applies the rule `avoidance.method` to what it knows: its
     in-neighbours' messages (Cases 1-3; with `avoidance.neighbours = "range"` every agent within
     `avoidance.sensing_range`), the static obstacles, which every agent knows (Case 4), and the
     obstacles that move (`obstacle_velocities` (M, 3) [m/s], nonzero rows; centres at t = 0) within
-    `avoidance.sensing_range`."""
+    `avoidance.sensing_range`; `links` and `problem_hook` as `DmcTeam` takes them."""
     starts = np.asarray(starts, dtype=float)
     n = len(starts)
     adjacency = validate_adjacency(adjacency, n)
@@ -448,11 +450,13 @@ def build_team(starts: np.ndarray, adjacency, formation: FormationConfig, config
     return DmcTeam(design, Network(adjacency), starts, formation.slot_offsets(n), formation.altitudes(n), rule,
                    centers, radii, sensing_range=avoidance.sensing_range if avoidance.neighbours == "range" else None,
                    goals=formation.goal_positions(n) if formation.absolute else None, lead=formation.lead,
-                   moving=moving, obstacle_range=avoidance.sensing_range, bound=avoidance.bound)
+                   moving=moving, obstacle_range=avoidance.sensing_range, bound=avoidance.bound, links=links,
+                   problem_hook=problem_hook)
 
 
 @register_controller("dmc")
-def dmc_controller(scenario, scene) -> DmcTeam:
-    """The thesis' distributed DMC team for a scenario flown in `scene`."""
+def dmc_controller(scenario, scene, links: TeamLinks = TeamLinks(), problem_hook: ProblemHook | None = None) -> DmcTeam:
+    """The thesis' distributed DMC team for a scenario flown in `scene`, its messages carried by `links`."""
     return build_team(scene.starts, np.array(scenario.adjacency), scenario.formation, scenario.control, scene.quad,
-                      scenario.avoidance, scene.obstacle_centers, scene.obstacle_radii, scene.obstacle_velocities)
+                      scenario.avoidance, scene.obstacle_centers, scene.obstacle_radii, scene.obstacle_velocities,
+                      links=links, problem_hook=problem_hook)
