@@ -128,8 +128,7 @@ def control_step(sim: Plant, controller: TeamController, states: AgentStates, se
     if override is not None and override.rotor_forces is not None and len(override.agents):
         forces = forces.copy()
         forces[override.agents] = override.rotor_forces
-        sim.apply_rotor_forces(forces)
-        sim.saturated_rotor_commands += override.out_of_range - int(mix.saturated[override.agents].sum())
+        sim.apply_rotor_forces(forces, override.out_of_range - int(mix.saturated[override.agents].sum()))
     return StepRecord(sim.time, states, seen, u, forces, telemetry_of(controller))
 
 

@@ -89,9 +89,11 @@ class Simulation:
         self.saturated_rotor_commands += int(result.saturated.sum())
         return result
 
-    def apply_rotor_forces(self, forces: np.ndarray) -> None:
-        """Hold (N, 4) rotor forces [N] directly (no mixing, clipped by ctrlrange)."""
+    def apply_rotor_forces(self, forces: np.ndarray, saturated_change: int = 0) -> None:
+        """Hold (N, 4) rotor forces [N] directly (no mixing, clipped by ctrlrange); `saturated_change` is
+        added to `saturated_rotor_commands` (a caller whose commands replace the mixer's replaces its count)."""
         self.scene.data.ctrl[self._ctrl] = np.asarray(forces, dtype=float).reshape(-1)
+        self.saturated_rotor_commands += int(saturated_change)
 
     def add_before_step(self, hook: Callable[[], None]) -> None:
         """Call `hook()` before every physics step, after the hooks added before it."""
