@@ -200,8 +200,9 @@ def test_a_failure_removes_the_stages_and_the_folders_made_for_them(user, capsys
 # 6: SIGTERM and SIGINT, on a real process
 def _start(folder: Path, *extra: str) -> subprocess.Popen:
     env = dict(os.environ, MUJOCO_GL="disable")
+    # --quiet: on a loaded machine a progress line (every 5 s) could come before the signal
     return subprocess.Popen([sys.executable, "-m", "mjdmc.apps.cli", "run", str(folder / CASE2), "--duration", "600",
-                             "--out", "o", "--rerun", "o.rrd", *extra], cwd=folder, env=env,
+                             "--out", "o", "--rerun", "o.rrd", "--quiet", *extra], cwd=folder, env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 
