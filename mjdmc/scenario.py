@@ -122,14 +122,13 @@ from mjdmc.control.avoidance import CASE_METHODS, AvoidanceConfig
 from mjdmc.control.avoidance.rules import implied_settings
 from mjdmc.control.dmc.config import DmcConfig
 from mjdmc.control.feedback.limits import ControlLimits
-from mjdmc.control.feedback.linear_model import AXES
 from mjdmc.control.multiagent.channel import CommunicationConfig
 from mjdmc.control.multiagent.consensus import validate_adjacency
 from mjdmc.control.multiagent.formation import FormationConfig, altitudes
-from mjdmc.control.multiagent.team import dmc_controller  # noqa: F401  (registers the "dmc" controller)
-from mjdmc.control.protocol import controller_factory
+from mjdmc.control.protocol import check_controller
 from mjdmc.errors import ConfigError
 from mjdmc.faults import Fault, validate_faults
+from mjdmc.plant.linear_model import AXES
 from mjdmc.plant.mixer import check_mixer
 from mjdmc.plant.scene import Obstacle
 from mjdmc.resources import resolve_scenario
@@ -601,7 +600,7 @@ def scenario_from_tree(tree: dict) -> Scenario:
                                tuple(float(v) for v in o.get("velocity", (0.0, 0.0, 0.0))))
                       for o in tree.get("obstacles", []))
     controller = tree.get("controller", "dmc")
-    controller_factory(controller)  # validates the name
+    check_controller(controller)
     return Scenario(name=tree["name"], starts=starts, adjacency=tuple(map(tuple, adjacency)), controller=controller,
                     formation=formation, control=control, avoidance=avoidance, obstacles=obstacles,
                     duration=float(tree["duration"]), timestep=timestep,

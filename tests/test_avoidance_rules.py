@@ -6,7 +6,7 @@ import pytest
 from mjdmc.control.avoidance import AvoidanceConfig, Knowledge, OutputRows, RuleContext, avoidance_rule
 from mjdmc.control.avoidance.table_5_1 import shape_bounds
 from mjdmc.control.dmc.problems import move_problems, row_capacity
-from mjdmc.control.multiagent.network import Inbox
+from mjdmc.control.messages import Inbox
 from mjdmc.errors import ConfigError
 
 INF = np.inf

@@ -9,8 +9,8 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from mjdmc.control.feedback.linear_model import AXES
 from mjdmc.apps.studies import run_study, study
+from mjdmc.plant.linear_model import AXES
 
 SMALL_ANGLE = 0.245  # [rad] the linear model's validity bound (Appendix C)
 

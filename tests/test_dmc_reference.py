@@ -19,8 +19,7 @@ import pytest
 from scipy.linalg import toeplitz
 
 from mjdmc.control.avoidance import AvoidanceConfig
-from mjdmc.control.dmc.config import DmcConfig
-from mjdmc.control.multiagent.consensus import CONSENSUS_READINGS
+from mjdmc.control.dmc.config import CONSENSUS_READINGS, DmcConfig
 from mjdmc.control.multiagent.formation import FormationConfig
 from mjdmc.control.multiagent.team import build_team
 from mjdmc.plant.state import AgentStates

@@ -11,7 +11,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 from pettingzoo.test import parallel_api_test
 
-from mjdmc.control.multiagent.network import Broadcasts
+from mjdmc.control.messages import Broadcasts
 from mjdmc.envs import DmcPolicy, gym_env, parallel_env
 from mjdmc.envs.actions import axis_inputs_of_forces
 from mjdmc.envs.mixed import held_messages

@@ -27,7 +27,8 @@ import pytest
 from scipy.optimize import linprog
 
 from mjdmc.control.avoidance import AvoidanceConfig, Knowledge, RuleContext, avoidance_rule
-from mjdmc.control.multiagent.network import Broadcasts, Network
+from mjdmc.control.messages import Broadcasts
+from mjdmc.control.multiagent.network import Network
 from mjdmc.control.optimization.kernel import KernelSettings, ProblemSlot, solve_moves
 from mjdmc.control.optimization.problem import MoveBatch, Rows
 from mjdmc.control.optimization.qp_backend import ProxqpBackend

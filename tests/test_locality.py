@@ -4,8 +4,9 @@ import numpy as np
 import pytest
 
 from mjdmc.control.dmc.config import DmcConfig
+from mjdmc.control.messages import Broadcasts
 from mjdmc.control.multiagent.formation import FormationConfig
-from mjdmc.control.multiagent.network import Broadcasts, Network
+from mjdmc.control.multiagent.network import Network
 from mjdmc.control.multiagent.team import build_team
 from mjdmc.plant.quad import load_quad_params
 from mjdmc.plant.state import AgentStates

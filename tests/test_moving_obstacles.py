@@ -9,7 +9,8 @@ import pytest
 from mjdmc.apps.cli import main
 from mjdmc.control.avoidance import AvoidanceConfig, Knowledge, RuleContext, avoidance_rule
 from mjdmc.control.avoidance.rules import MovingSpheres, sampled_steps
-from mjdmc.control.multiagent.network import Broadcasts, Network
+from mjdmc.control.messages import Broadcasts
+from mjdmc.control.multiagent.network import Network
 from mjdmc.plant.scene import Obstacle, SceneConfig, build_scene
 from mjdmc.run import load_scenario, simulate
 from mjdmc.sim.moving_obstacles import ObstacleSensor

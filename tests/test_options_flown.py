@@ -23,7 +23,7 @@ import pytest
 import qpsolvers
 
 import mjdmc.control.optimization.qp_backend as qp_backend
-from mjdmc.control.multiagent.consensus import CONSENSUS_READINGS
+from mjdmc.control.dmc.config import CONSENSUS_READINGS
 from mjdmc.control.optimization.kernel import INPUT_CONSTRAINT_MODES
 from mjdmc.run import RunResult, load_scenario, simulate
 from mjdmc.sim.metrics import formation_error

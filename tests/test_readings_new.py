@@ -6,8 +6,8 @@ import pytest
 
 from mjdmc.control.avoidance import AvoidanceConfig, Knowledge, RuleContext, avoidance_rule
 from mjdmc.control.dmc.config import DmcConfig
+from mjdmc.control.messages import Inbox
 from mjdmc.control.multiagent.formation import FormationConfig
-from mjdmc.control.multiagent.network import Inbox
 from mjdmc.control.multiagent.team import build_team
 from mjdmc.errors import ConfigError
 from mjdmc.plant.quad import load_quad_params

@@ -15,8 +15,9 @@ from mjdmc import OutputRows, register_avoidance_rule
 from mjdmc.apps.cli import main
 from mjdmc.control.estimation import rotation_matrices
 from mjdmc.control.feedback.hold import PositionHold
+from mjdmc.control.messages import Broadcasts
 from mjdmc.control.multiagent.channel import CHANNEL_STREAM, Channel, CommunicationConfig
-from mjdmc.control.multiagent.network import Broadcasts, Network
+from mjdmc.control.multiagent.network import Network
 from mjdmc.errors import ConfigError
 from mjdmc.faults import Fault
 from mjdmc.plant.state import quat_to_euler

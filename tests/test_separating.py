@@ -8,7 +8,8 @@ import pytest
 
 from mjdmc.control.avoidance import AvoidanceConfig, Knowledge, RuleContext, avoidance_rule
 from mjdmc.control.avoidance.rules import sampled_steps
-from mjdmc.control.multiagent.network import Broadcasts, Network
+from mjdmc.control.messages import Broadcasts
+from mjdmc.control.multiagent.network import Network
 from mjdmc.errors import ConfigError
 
 R_S = 0.75

@@ -2,10 +2,10 @@ import numpy as np
 import pytest
 
 from mjdmc.control.feedback.ackermann import ackermann
-from mjdmc.control.feedback.linear_model import AXES, axis_models, discretise
 from mjdmc.control.feedback.state_feedback import THESIS_POLES, design_feedback
 from mjdmc.control.feedback.step_response import closed_loop, step_response
 from mjdmc.errors import ConfigError
+from mjdmc.plant.linear_model import AXES, axis_models, discretise
 
 TABLE_6_1 = {
     "x": [-0.1019, -0.4077, 6, 4],

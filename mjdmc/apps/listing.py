@@ -79,7 +79,6 @@ def listing(width: int | None = None) -> str:
     from mjdmc.control.avoidance import avoidance_rule, avoidance_rule_names
     from mjdmc.control.protocol import controller_factory, controller_names
     from mjdmc.resources import scenarios_dir
-    from mjdmc.scenario import load_scenario  # noqa: F401  (registers the built-in controller)
     from mjdmc.sim.plant import PLANTS
 
     width = width or shutil.get_terminal_size((100, 24)).columns

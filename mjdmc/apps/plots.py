@@ -35,7 +35,7 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from mjdmc.control.feedback.linear_model import AXES
+from mjdmc.plant.linear_model import AXES
 from mjdmc.sim.distances import (ALL_PAIRS_MAX, CLOSEST_SHOWN, obstacle_label, pair_distances, pair_label,
                                  surface_clearances)
 

@@ -40,8 +40,7 @@ CONSENSUS_TOLERANCES = (0.05, 0.01, 1e-3, 1e-4, 1e-6)
 def grid_values() -> dict[str, tuple[str, ...]]:
     """Every value of every reading, the package's default first."""
     from mjdmc.control.avoidance.config import BOUNDS, ROW_STEPS
-    from mjdmc.control.dmc.config import READINGS
-    from mjdmc.control.multiagent.consensus import CONSENSUS_READINGS
+    from mjdmc.control.dmc.config import CONSENSUS_READINGS, READINGS
 
     values = {"consensus": CONSENSUS_READINGS, **READINGS, "ground_row": ("false", "true"), "bound": BOUNDS,
               "rows": ROW_STEPS}

@@ -55,9 +55,9 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 from mjdmc.apps.display import check_display
-from mjdmc.control.feedback.linear_model import AXES
 from mjdmc.control.protocol import StepTelemetry
 from mjdmc.errors import ConfigError, MjdmcError
+from mjdmc.plant.linear_model import AXES
 from mjdmc.plant.state import AgentStates, euler_to_quat_xyzw
 from mjdmc.run import formation_slots
 from mjdmc.sim.distances import (ALL_PAIRS_MAX, CLOSEST_SHOWN, obstacle_label, pair_distances, pair_label,

@@ -8,7 +8,9 @@ desired positions, solver counters); the run, its metrics and the Rerun
 recording read only this, never a controller's internals, so a controller
 that is not ours flies with the same outputs (fields it cannot fill are
 None).  Controllers are registered by name (`register_controller`) and
-chosen with the scenario key `controller` (default "dmc").
+chosen with the scenario key `controller` (default "dmc").  The built-in "dmc"
+(`mjdmc.control.multiagent.team`) is registered by name here and imported when
+it is first looked up, so that this module imports no controller.
 """
 
 from __future__ import annotations
@@ -61,7 +63,9 @@ def telemetry_of(controller: TeamController) -> StepTelemetry:
 
 #: factory(scenario: mjdmc.scenario.Scenario, scene: mjdmc.plant.scene.Scene) -> TeamController
 ControllerFactory = Callable[[Any, Any], TeamController]
-_CONTROLLERS: Registry[ControllerFactory] = Registry("controller", "controller")
+#: the built-in controllers, imported when first flown or described
+BUILT_IN_CONTROLLERS = {"dmc": "mjdmc.control.multiagent.team:dmc_controller"}
+_CONTROLLERS: Registry[ControllerFactory] = Registry("controller", "controller", built_in=BUILT_IN_CONTROLLERS)
 
 
 def register_controller(name: str, factory: ControllerFactory | None = None, *, replace: bool = False):
@@ -73,6 +77,11 @@ def register_controller(name: str, factory: ControllerFactory | None = None, *, 
 def controller_factory(name: str) -> ControllerFactory:
     """The registered controller `name` (ConfigError naming `controller` if there is none)."""
     return _CONTROLLERS.get(name)
+
+
+def check_controller(name: str) -> None:
+    """ConfigError naming `controller` unless `name` is a registered controller (imports no controller)."""
+    _CONTROLLERS.check(name)
 
 
 def controller_names() -> list[str]:

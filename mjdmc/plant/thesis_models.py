@@ -20,7 +20,7 @@ thesis' own use, where the x and y loops see and command those angles.
 - **Linear** (3.27)-(3.30): x_ddot = g theta, y_ddot = -g phi,
   z_ddot = T_bar / m, theta_ddot = u_x, phi_ddot = u_y, psi_ddot = u_psi,
   integrated exactly over a step h with the input held (zero-order hold,
-  `mjdmc.control.feedback.linear_model.discretise` per axis).
+  `mjdmc.plant.linear_model.discretise` per axis).
 - **Nonlinear** (3.26): with T = m g + T_bar,
   x_ddot = (T/m) sin theta, y_ddot = -(T/m) cos theta sin phi,
   z_ddot = (T/m) cos theta cos phi - g, and the same angular double
@@ -35,9 +35,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from mjdmc.control.feedback.linear_model import AXES, axis_models, discretise
 from mjdmc.errors import ConfigError
 from mjdmc.plant.actuation import euler_to_body
+from mjdmc.plant.linear_model import AXES, axis_models, discretise
 from mjdmc.plant.state import AgentStates
 from mjdmc.plant.tilt import body_tilt
 

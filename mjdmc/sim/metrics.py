@@ -31,7 +31,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from mjdmc.control.feedback.linear_model import AXES
+from mjdmc.plant.linear_model import AXES
 
 DEFAULT_CONSENSUS_TOLERANCE = 0.05  # [m]
 COMPLETION_TOLERANCE = 0.1  # [m] formation error at the end below which a run is completed

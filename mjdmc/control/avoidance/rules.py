@@ -37,7 +37,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from mjdmc.control.multiagent.network import Inbox
+from mjdmc.control.messages import Inbox
 from mjdmc.errors import ConfigError
 from mjdmc.registry import Registry
 

@@ -7,13 +7,14 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from mjdmc.control.feedback.limits import ControlLimits
-from mjdmc.control.feedback.linear_model import AXES
-from mjdmc.control.multiagent.consensus import CONSENSUS_READINGS
 from mjdmc.control.optimization.kernel import COMPILED, INPUT_CONSTRAINT_MODES, KernelSettings, check_route
 from mjdmc.errors import ConfigError
+from mjdmc.plant.linear_model import AXES
 
 
 ENGINES = ("batched", "per_agent")
+#: the readings of (4.3), `control.consensus` (`mjdmc.control.multiagent.consensus` flies them)
+CONSENSUS_READINGS = ("euler_step", "normalised", "information_state")
 #: readings of passages the thesis leaves open (docs/readings.md measures every combination)
 READINGS = {
     # R of (4.6)/(4.9): "diagonal": the diagonal of G'G multiplied by lambda (the text after (4.9)),

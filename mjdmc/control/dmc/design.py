@@ -20,9 +20,9 @@ import numpy as np
 
 from mjdmc.control.dmc.config import DmcConfig
 from mjdmc.control.dmc.dynamic_matrix import AxisDmcModel, dynamic_matrix, move_suppressed_hessian
-from mjdmc.control.feedback.linear_model import AXES
 from mjdmc.control.feedback.state_feedback import StateFeedback
 from mjdmc.control.feedback.step_response import state_response, step_response
+from mjdmc.plant.linear_model import AXES
 
 TILT_AXES = ("x", "y")
 TILT_COMPONENT = 2  # the tilt's index in the x and y axis states (p, p_dot, tilt, tilt_dot)

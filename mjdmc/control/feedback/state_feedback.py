@@ -20,8 +20,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from mjdmc.control.feedback.ackermann import ackermann
-from mjdmc.control.feedback.linear_model import AXES, AxisModel, axis_models
 from mjdmc.errors import ConfigError
+from mjdmc.plant.linear_model import AXES, AxisModel, axis_models
 from mjdmc.plant.state import AgentStates
 from mjdmc.plant.tilt import world_tilt
 

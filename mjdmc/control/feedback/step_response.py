@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from mjdmc.control.feedback.linear_model import AxisModel, discretise
+from mjdmc.plant.linear_model import AxisModel, discretise
 
 
 def closed_loop(model: AxisModel, gain: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:

@@ -39,7 +39,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mjdmc.control.multiagent.network import Broadcasts, Inbox, Network
+from mjdmc.control.messages import Broadcasts, Inbox
+from mjdmc.control.multiagent.network import Network
 from mjdmc.errors import ConfigError
 from mjdmc.faults import Fault, active, fault_times
 

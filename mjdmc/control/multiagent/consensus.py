@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from mjdmc.control.dmc.config import CONSENSUS_READINGS
 from mjdmc.errors import ConfigError
 
 
@@ -68,9 +69,6 @@ def has_spanning_tree(adjacency: np.ndarray) -> bool:
     across = component[receiver] != component[sender]
     entered[component[receiver[across]]] = True
     return int(np.count_nonzero(~entered)) == 1
-
-
-CONSENSUS_READINGS = ("euler_step", "normalised", "information_state")
 
 
 def consensus_update(reading: str, own: np.ndarray, received: np.ndarray, receiver: np.ndarray,

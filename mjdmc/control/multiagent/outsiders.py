@@ -13,7 +13,7 @@ import dataclasses
 
 import numpy as np
 
-from mjdmc.control.multiagent.network import Broadcasts
+from mjdmc.control.messages import Broadcasts
 
 
 def held_messages(sent: Broadcasts, agents: np.ndarray, position: np.ndarray, yaw: np.ndarray) -> Broadcasts:

@@ -63,11 +63,12 @@ from mjdmc.control.dmc.design import DmcDesign
 from mjdmc.control.dmc.prediction import FreeResponses
 from mjdmc.control.dmc.problems import COUPLED, ProblemGroup, TiltRows, coupled_groups, move_problems
 from mjdmc.control.feedback.state_feedback import StateFeedback, axis_states, design_feedback
+from mjdmc.control.messages import Broadcasts, Inbox
 from mjdmc.control.multiagent.consensus import consensus_update, validate_adjacency
 from mjdmc.control.multiagent.formation import FormationConfig
-from mjdmc.control.multiagent.network import Broadcasts, Inbox, Network
+from mjdmc.control.multiagent.network import Network
 from mjdmc.control.optimization.kernel import COMPILED, ProblemSlot, solve_moves
-from mjdmc.control.protocol import COUNTERS, StepTelemetry, register_controller
+from mjdmc.control.protocol import COUNTERS, StepTelemetry
 from mjdmc.errors import ConfigError
 from mjdmc.plant.quad import QuadParams
 from mjdmc.plant.state import AgentStates
@@ -451,7 +452,6 @@ def build_team(starts: np.ndarray, adjacency, formation: FormationConfig, config
                    moving=moving, obstacle_range=avoidance.sensing_range, bound=avoidance.bound)
 
 
-@register_controller("dmc")
 def dmc_controller(scenario, scene) -> DmcTeam:
     """The thesis' distributed DMC team for a scenario flown in `scene`."""
     return build_team(scene.starts, np.array(scenario.adjacency), scenario.formation, scenario.control, scene.quad,
