@@ -49,9 +49,9 @@ def test_one_step_is_the_textbook_dmc_over_a_known_prediction(quad, n_u, setpoin
     n_p, alpha = config.prediction_horizon, config.setpoint_filter
     k = np.arange(n_p + 1)
     known = START[:, None] + np.array([0.3, -0.2, 0.1, 0.05])[:, None] * np.sin(0.05 * k) + 1e-3 * k
-    team.predictions.values[0] = known
+    team.dmc.predictions.values[0] = known
     measured = START + np.array([0.04, -0.03, 0.02, 0.01])
-    u_mpc = team.u_mpc[0].copy()
+    u_mpc = team.dmc.u_mpc[0].copy()
     team.compute(0.0, _state(measured[:3], measured[3]))
 
     corrected = known + (measured - known[:, 0])[:, None]  # (4.14): the prediction starts at the measurement
@@ -70,11 +70,11 @@ def test_one_step_is_the_textbook_dmc_over_a_known_prediction(quad, n_u, setpoin
         H = G_w.T @ G_w + (lam - 1.0) * np.diag(np.diag(G_w.T @ G_w))
         e = origin[a] + (desired[a] - origin[a]) * approach - free[a]  # (4.4)-(4.5)
         moves[a] = scale[a] * np.linalg.solve(H, G_w.T @ e)  # (4.9)
-    np.testing.assert_allclose(team.u_mpc[0] - u_mpc, moves[:, 0], rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(team.dmc.u_mpc[0] - u_mpc, moves[:, 0], rtol=1e-9, atol=1e-12)
     after = corrected.copy()
     after[:, 1:] += team.design.step * moves[:, :1]  # (4.13), the first move only
     shifted = np.concatenate([after[:, 1:], after[:, -1:]], axis=1)
-    np.testing.assert_allclose(team.predictions.values[0], shifted, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(team.dmc.predictions.values[0], shifted, rtol=0, atol=1e-9)
     if rule == "none":
         return
     later = START + np.array([0.01, 0.02, -0.01, 0.0])

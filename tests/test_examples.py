@@ -35,7 +35,7 @@ def test_a_registered_coupling_rule_is_solved_over_x_y_z_together():
     scene = build_scene(SceneConfig(starts=scenario.starts))
     team = controller_factory("dmc")(scenario, scene)
     shapes = []
-    team.problem_hook = lambda group, agents: shapes.append((int(group.slot[0]), group.batch.n))
+    team.dmc.problem_hook = lambda group, agents: shapes.append((int(group.slot[0]), group.batch.n))
     result = simulate(scenario, controller=team)
     assert (COUPLED, 6) in shapes
     assert result.trajectory["constraint_active"].any()

@@ -33,7 +33,7 @@ def _one_step_prediction_errors(plant: str, name: str = "case2", steps: int = 60
     predicted = []
 
     def record(t, states, inputs):  # after the step: values[0] predicts the output at t + delta
-        predicted.append(team.predictions.values[:, :, 0].copy())
+        predicted.append(team.dmc.predictions.values[:, :, 0].copy())
 
     traj = fly(sim, team, steps * scenario.control.sample_time, record).arrays()
     measured = np.concatenate([traj["position"], traj["euler"][:, :, 2:]], axis=2)  # outputs x, y, z, psi

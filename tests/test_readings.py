@@ -51,11 +51,11 @@ def test_rate_bounds_readings(reading, feedback_counted):
     starts = np.array([[0.0, 0.0, 0.0, 0.0], [5.0, 0.0, 0.0, 0.0]])
     config = DmcConfig(rate_bounds=reading, step_response="normalised")
     team = build_team(starts, [[0, 1], [1, 0]], FormationConfig(radius=2.5), config, load_quad_params())
-    team.u_mpc[:] = [[1.0, 2.0, 3.0, 4.0], [0.5, 0.5, 0.5, 0.5]]
+    team.dmc.u_mpc[:] = [[1.0, 2.0, 3.0, 4.0], [0.5, 0.5, 0.5, 0.5]]
     u_f = np.array([[0.25, -0.5, 1.0, 2.0], [0.0, 0.0, 0.0, 0.0]])
-    lower, upper = team.rate_bounds(np.array([0, 1]), u_f)
+    lower, upper = team.dmc.rate_bounds(np.array([0, 1]), u_f)
     limits, scale = team.design.limits, team.design.scale
-    held = team.u_mpc + (u_f if feedback_counted else 0.0)
+    held = team.dmc.u_mpc + (u_f if feedback_counted else 0.0)
     expected = np.sort(np.stack([-limits - held, limits - held]), axis=0)
     if reading != "mixed_units":
         expected = np.sort(np.stack([(-limits - held) / scale, (limits - held) / scale]), axis=0)

@@ -33,7 +33,7 @@ def test_the_initial_input_is_the_hold_input_or_zero(reading):
     team = build_team(starts, [[0, 1], [1, 0]], FormationConfig(radius=7.5), DmcConfig(initial_input=reading), QUAD)
     gains = np.array([team.design.feedback.design.gains[a][0] for a in ("x", "y", "z", "psi")])
     expected = gains * starts if reading == "hold" else np.zeros_like(starts)
-    np.testing.assert_array_equal(team.u_mpc, expected)
+    np.testing.assert_array_equal(team.dmc.u_mpc, expected)
 
 
 def test_the_zero_initial_input_pulls_the_baseline_together_early():
@@ -82,10 +82,10 @@ def _captured_rows(bound: str):
     avoidance = AvoidanceConfig(method="case2", distance=7.0, directions=("x", "x"), bound=bound)
     team = build_team(starts, [[0, 1], [1, 0]], FormationConfig(radius=8.0), DmcConfig(), QUAD, avoidance)
     seen = []
-    team.problem_hook = lambda group, agents: seen.append(group)
+    team.dmc.problem_hook = lambda group, agents: seen.append(group)
     states = _at_rest(starts)
-    team.predictions.values[:, 0, 1:] += np.array([[1.0], [-1.0]]) * 0.05 * np.arange(1, team.design.n_p + 1)
-    free = team.predictions.values[:, :, 1:].copy()
+    team.dmc.predictions.values[:, 0, 1:] += np.array([[1.0], [-1.0]]) * 0.05 * np.arange(1, team.design.n_p + 1)
+    free = team.dmc.predictions.values[:, :, 1:].copy()
     team.compute(0.0, states)
     group = next(g for g in seen if 0 in g.agent.tolist() and 0 in g.slot[g.agent == 0].tolist())
     p = int(np.flatnonzero((group.agent == 0) & (group.slot == 0))[0])

@@ -161,7 +161,7 @@ def record_constrained(n: int, timestep: float, duration: float, scene: str = "c
     team = build_team(np.array(scenario.flown_starts()), np.array(scenario.adjacency), scenario.formation,
                       scenario.control, load_quad_params(), scenario.avoidance,
                       np.array([o.center for o in scenario.obstacles]), np.array([o.radius for o in scenario.obstacles]))
-    team.problem_hook = record
+    team.dmc.problem_hook = record
     simulate(scenario, controller=team)
     return recorded
 
