@@ -1,5 +1,5 @@
-"""The package's structure: no import cycles, no module reading another's private names, a declared
-public API, and shipped data found through `mjdmc.resources`."""
+"""The package's structure: no import cycles, the layering (docs/architecture.md), no module reading
+another's private names, a declared public API, and shipped data found through `mjdmc.resources`."""
 
 import ast
 from pathlib import Path
@@ -62,6 +62,93 @@ def test_the_cycle_check_finds_a_cycle(tmp_path, monkeypatch):
     monkeypatch.setattr(__import__(__name__), "PACKAGE", pkg)
     with pytest.raises(pytest.fail.Exception, match="import cycle"):
         test_no_import_cycles()
+
+
+#: the package's layers, lowest first (docs/architecture.md, "Layers").  A module may import modules of its
+#: own unit and of lower layers only.  A unit is a top-level module (`scenario`), a subpackage (`plant`, `sim`,
+#: `apps`, `envs`), or inside `control` a subpackage or module (`control.dmc`, `control.protocol`); `mjdmc` is
+#: the package's `__init__`: its version and the public API's names, resolved on first use.  A name a
+#: package's `__init__` resolves on first use (its `_LAZY` table) counts as an import of the module that
+#: defines it; names a registry resolves on first use ("module:attribute", `Registry(built_in=...)`) are
+#: not imports.
+LAYERS = (
+    ("errors",),
+    ("mjdmc", "bounds", "extras", "faults", "interrupt", "lazy", "registry", "resources", "toml_files"),
+    ("plant",),
+    ("control", "control.estimation", "control.feedback", "control.messages", "control.optimization",
+     "control.protocol"),
+    ("control.avoidance",),
+    ("control.dmc",),
+    ("control.multiagent",),
+    ("control.fallback",),
+    ("sim",),
+    ("scenario",),
+    ("realism",),
+    ("flight",),
+    ("run",),
+    ("apps",),
+    ("envs",),  # the environments draw with the applications' screens (`apps.video`, `apps.viewer`)
+)
+
+
+def _unit(module: str) -> str:
+    parts = module.split(".")[1:]
+    if not parts:
+        return "mjdmc"
+    return ".".join(parts[:2]) if parts[0] == "control" and len(parts) > 1 else parts[0]
+
+
+def _lazy_names(path: Path) -> dict[str, str]:
+    """The names a package's `__init__` resolves on first use: its literal `_LAZY = {name: module}`."""
+    for node in ast.parse(path.read_text()).body:
+        if isinstance(node, ast.Assign) and any(isinstance(t, ast.Name) and t.id == "_LAZY" for t in node.targets):
+            return ast.literal_eval(node.value)
+    return {}
+
+
+def test_the_layers():
+    mods = _modules()
+    rank = {unit: r for r, layer in enumerate(LAYERS) for unit in layer}
+    lazy = {name: _lazy_names(path) for name, path in mods.items() if path.name == "__init__.py"}
+    found = []
+    for name, path in sorted(mods.items()):
+        me = _unit(name)
+        if me not in rank:
+            found.append(f"{name} is in no layer")
+            continue
+        deps = _imports(name, path, set(mods))
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.ImportFrom) and node.module in lazy:
+                deps |= {lazy[node.module][a.name] for a in node.names if a.name in lazy[node.module]}
+        found += [f"{name} imports {dep}" for dep in sorted(deps)
+                  if _unit(dep) != me and rank.get(_unit(dep), -1) >= rank[me]]
+    if found:
+        pytest.fail("layering: " + "; ".join(found))
+
+
+def test_the_layer_check_finds_back_edges(tmp_path, monkeypatch):
+    """The check is not vacuous: the plant importing control, the DMC importing the team, a simulation
+    module importing the public API's `simulate` (defined by `run`) and a module in no layer are reported."""
+    pkg = tmp_path / "mjdmc"
+    for folder in ("plant", "sim", "control/feedback", "control/dmc", "control/multiagent"):
+        (pkg / folder).mkdir(parents=True)
+        (pkg / folder / "__init__.py").write_text("")
+    (pkg / "__init__.py").write_text('_LAZY = {"simulate": "mjdmc.run"}\n')
+    (pkg / "run.py").write_text("")
+    (pkg / "control" / "__init__.py").write_text("")
+    (pkg / "control" / "feedback" / "model.py").write_text("")
+    (pkg / "control" / "multiagent" / "team.py").write_text("")
+    (pkg / "plant" / "quad.py").write_text("from mjdmc.control.feedback.model import AXES\n")
+    (pkg / "control" / "dmc" / "step.py").write_text("def f():\n    from mjdmc.control.multiagent import team\n")
+    (pkg / "sim" / "loop.py").write_text("from mjdmc import simulate\n")
+    (pkg / "misc.py").write_text("")
+    monkeypatch.setattr(__import__(__name__), "PACKAGE", pkg)
+    with pytest.raises(pytest.fail.Exception) as failure:
+        test_the_layers()
+    assert str(failure.value).removeprefix("layering: ").split("; ") == [
+        "mjdmc.control.dmc.step imports mjdmc.control.multiagent",
+        "mjdmc.control.dmc.step imports mjdmc.control.multiagent.team", "mjdmc.misc is in no layer",
+        "mjdmc.plant.quad imports mjdmc.control.feedback.model", "mjdmc.sim.loop imports mjdmc.run"]
 
 
 def test_no_module_reads_another_modules_private_names():
