@@ -12,15 +12,11 @@ The public API (imported on first use, so `import mjdmc` stays light):
   `RuleContext`), `register_controller` (with `TeamController`, `StepTelemetry`); docs/extending.md;
 - errors: `MjdmcError` (the root), `ConfigError` (bad input), `SimulationError`.
 
-Importing mjdmc never opens a display: MUJOCO_GL defaults to "disable" so that
-dm_control's PyMJCF stays quiet on headless machines.
+Importing mjdmc, loading a scenario and building a scene leave os.environ as it was
+(`mjdmc.plant.scene.pymjcf`); only rendering a video sets MUJOCO_GL (`mjdmc.apps.video`).
 """
 
-import os
-
-os.environ.setdefault("MUJOCO_GL", "disable")
-
-from mjdmc.errors import ConfigError, MjdmcError, SimulationError  # noqa: E402
+from mjdmc.errors import ConfigError, MjdmcError, SimulationError
 
 _LAZY = {
     "load_scenario": "mjdmc.scenario", "Scenario": "mjdmc.scenario",

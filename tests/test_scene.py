@@ -76,3 +76,37 @@ def test_scene_uses_the_requested_timestep():
     for timestep in (1 / 240, 0.001):
         scene = build_scene(SceneConfig(starts=((0.0, 0.0, 0.0, 0.0), (3.0, 0.0, 0.0, 0.0)), timestep=timestep))
         assert scene.model.opt.timestep == timestep
+
+
+ENVIRONMENT_PROBE = """
+import json, os
+FIRST
+before = dict(os.environ)
+import mjdmc
+from mjdmc.plant.scene import SceneConfig, build_scene
+from mjdmc.scenario import load_scenario
+scenario = load_scenario("thesis/case2")
+build_scene(SceneConfig(starts=scenario.starts, obstacles=scenario.obstacles, timestep=scenario.timestep))
+import mujoco
+print(json.dumps({"unchanged": dict(os.environ) == before, "gl_context": hasattr(mujoco, "GLContext")}))
+"""
+
+
+@pytest.mark.parametrize("mujoco_gl", [None, "egl"])
+def test_importing_loading_and_building_leave_the_environment_alone(mujoco_gl):
+    """os.environ is the user's after `import mjdmc`, a scenario and a scene; MuJoCo's renderer keeps its GL
+    context (MUJOCO_GL unset: GLFW, as MuJoCo chooses), and PyMJCF's import stays quiet without a display.
+    With MUJOCO_GL = "egl" the user imports MuJoCo first: MuJoCo's import sets PYOPENGL_PLATFORM itself."""
+    import json
+    import os
+    import subprocess
+    import sys
+
+    env = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "DISPLAY")}
+    if mujoco_gl is not None:
+        env["MUJOCO_GL"] = mujoco_gl
+    probe = ENVIRONMENT_PROBE.replace("FIRST", "" if mujoco_gl is None else "import mujoco")
+    done = subprocess.run([sys.executable, "-c", probe], env=env, capture_output=True, text=True,
+                          timeout=300)
+    assert done.returncode == 0 and done.stderr == "", done.stderr
+    assert json.loads(done.stdout) == {"unchanged": True, "gl_context": True}

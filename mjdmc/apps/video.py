@@ -1,11 +1,14 @@
 """An MP4 video of a run (`mjdmc run ... --video PATH.mp4`): MuJoCo's renderer, headless.
 
 - **GL**: `mujoco.Renderer` needs an OpenGL context without a display: EGL, else OSMesa
-  (`gl_backend`).  mjdmc sets MUJOCO_GL=disable on import (PyMJCF stays quiet headless), so the
-  backend is chosen here: MUJOCO_GL itself when it names one (egl, osmesa, glfw, glx), else EGL
-  then OSMesa, each probed in a child process before the simulation (a failed EGL start cannot be
+  (`gl_backend`): MUJOCO_GL itself when it names one (egl, osmesa, glfw, glx), else EGL then
+  OSMesa, each probed in a child process before the simulation (a failed EGL start cannot be
   undone in this process); the first that renders is made this process's (`use_gl_backend`).
   None: a one-line ConfigError naming MUJOCO_GL and the Debian packages that bring EGL.
+  Choosing sets MUJOCO_GL (and PYOPENGL_PLATFORM) in this process's environment, on purpose (MuJoCo
+  reads them); only `gl_backend` does so, called when something renders: a run with `--video`
+  (before it flies) and a `FrameRenderer` (the video, an environment's `render_mode="rgb_array"`).
+  Nothing else in mjdmc writes os.environ (`mjdmc.plant.scene.pymjcf`).
 - **Camera**: a free camera aimed at the centre of the agents' bounding box from a fixed
   azimuth and elevation, far enough that the sphere around all agents (their safety spheres
   included) fits in the narrower of the two fields of view (`TrackingCamera`), every frame.
@@ -150,7 +153,7 @@ def gl_backend() -> str:
 def use_gl_backend(backend: str) -> None:
     """Make `mujoco.Renderer` create its contexts with `backend` in this process: MUJOCO_GL (and
     PyOpenGL's platform) set, and MuJoCo's GL-context module read again (it reads MUJOCO_GL once,
-    when imported: with mjdmc's default "disable" it offers no context)."""
+    when imported)."""
     platform = os.environ.get("PYOPENGL_PLATFORM")
     if backend in GL_BACKENDS:
         if platform and platform.lower() != backend and "OpenGL" in sys.modules:

@@ -16,23 +16,56 @@ that the plant moves to c + v t before every physics step
 
 from __future__ import annotations
 
+import functools
 import os
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
+from types import ModuleType
+from typing import TYPE_CHECKING
 
-os.environ.setdefault("MUJOCO_GL", "disable")
+import numpy as np
 
-import numpy as np  # noqa: E402
+from mjdmc.errors import ConfigError, SimulationError
+from mjdmc.lazy import lazy_module
+from mjdmc.plant.quad import DEFAULT_QUAD_XML, ROTOR_NAMES, QuadParams, params_from_model
+from mjdmc.plant.rotors import joint_transmission
 
-from mjdmc.errors import ConfigError, SimulationError  # noqa: E402
-from mjdmc.lazy import lazy_module  # noqa: E402
-from mjdmc.plant.quad import DEFAULT_QUAD_XML, ROTOR_NAMES, QuadParams, params_from_model  # noqa: E402
-from mjdmc.plant.rotors import joint_transmission  # noqa: E402
+if TYPE_CHECKING:
+    from dm_control import mjcf
 
 mujoco = lazy_module("mujoco")
-mjcf = lazy_module("dm_control.mjcf")
 
 GROUND_HALF_SIZE = 200.0  # [m]
+
+
+@contextmanager
+def _headless_pymjcf_import() -> Iterator[None]:
+    """MUJOCO_GL = "disable" inside the block if it is unset, and unset again after it."""
+    if "MUJOCO_GL" in os.environ:
+        yield
+        return
+    os.environ["MUJOCO_GL"] = "disable"
+    try:
+        yield
+    finally:
+        os.environ.pop("MUJOCO_GL", None)
+
+
+@functools.cache
+def pymjcf() -> ModuleType:
+    """dm_control's PyMJCF (`dm_control.mjcf`), imported quiet on a headless machine, os.environ left as it was.
+
+    dm_control picks its OpenGL backend once, when imported, from MUJOCO_GL; unset, it loads GLFW, which
+    warns without a display.  PyMJCF is imported with MUJOCO_GL = "disable" when the user has not set it
+    (mjdmc never renders through dm_control), and the variable is removed again afterwards.  MuJoCo is
+    imported before, under the user's environment: MuJoCo's own renderer reads MUJOCO_GL when MuJoCo is
+    imported, so `mujoco.Renderer` works as the user's MUJOCO_GL says (docs/plant.md, "Headless")."""
+    mujoco.mj_version()  # executes MuJoCo's import, if it has not run yet
+    with _headless_pymjcf_import():
+        from dm_control import mjcf as module
+    return module
 
 
 @dataclass(frozen=True)
@@ -174,6 +207,7 @@ def _yaw_quat(psi: float) -> list[float]:
 def _build_mjcf(config: SceneConfig, quad: QuadParams, starts: np.ndarray, centers: np.ndarray,
                 radii: np.ndarray, velocities: np.ndarray) -> mjcf.RootElement:
     """The validated scene as a PyMJCF tree (uncompiled)."""
+    mjcf = pymjcf()
     root = mjcf.RootElement(model="mjdmc_scene")
     root.option.timestep = config.timestep
     root.option.gravity = [0, 0, -quad.gravity]
