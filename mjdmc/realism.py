@@ -14,7 +14,8 @@
 - the safety verdict among the agents still flying (`mjdmc.sim.flying`).
 
 Nothing is wired for what the scenario leaves at its defaults: a scenario without these keys
-flies exactly as before (`tests/test_fast_path.py`).  `metrics()` adds to every run's metrics
+flies the thesis' ideal world, and the thesis scenarios match their pinned flights
+(`tests/data/pinned_1s.json`, `tests/test_fast_path.py`).  `metrics()` adds to every run's metrics
 (`mjdmc.sim.metrics.summarise`):
 
 - `estimation_error`: RMS and max over all agents and control steps of the estimate's error,

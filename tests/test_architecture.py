@@ -1,7 +1,9 @@
 """The package's structure: no import cycles, the layering (docs/architecture.md), no module reading
-another's private names, a declared public API, and shipped data found through `mjdmc.resources`."""
+another's private names, a declared public API, shipped data found through `mjdmc.resources`, and
+comments and docstrings that state contracts, not history."""
 
 import ast
+import re
 from pathlib import Path
 
 import pytest
@@ -180,3 +182,28 @@ def test_shipped_data_is_found_by_name():
     assert len(thesis_scenarios()) == 16
     assert resolve_scenario("thesis/case2") == resolve_scenario("thesis/case2.toml")
     assert resolve_scenario("thesis/case2").name == "case2.toml"
+
+
+#: what tells the code's history instead of its contract: issue numbers, and phrases that compare the code
+#: with an earlier version of it (the history belongs in git, the rationale in docs/)
+HISTORY = re.compile(r"\bissues? ?#?\d+|(?<![\w&])#\d+\b|\bas before\b|\bno longer\b|\bused to be\b|\bpreviously\b"
+                     r"|\bformerly\b|\bthe default since\b|\bany ?more\b|\buntil now\b", re.IGNORECASE)
+
+
+def _history(package: Path) -> list[str]:
+    return [f"{path.relative_to(package.parent)}:{number}: {line.strip()}"
+            for path in sorted(package.rglob("*.py"))
+            for number, line in enumerate(path.read_text().splitlines(), 1) if HISTORY.search(line)]
+
+
+def test_comments_and_docstrings_state_contracts_not_history():
+    assert _history(PACKAGE) == []
+
+
+def test_the_history_check_finds_issue_numbers_and_history_phrases(tmp_path):
+    pkg = tmp_path / "mjdmc"
+    pkg.mkdir()
+    (pkg / "a.py").write_text('"""Solves it (issue 12)."""\nx = 1  # flies exactly as before\ny = 2  # see #7\n'
+                              'z = 3  # the rate, measured so far\ncolor = "&#39;"\n')
+    assert [line.split(": ", 1)[0] for line in _history(pkg)] == ["mjdmc/a.py:1", "mjdmc/a.py:2", "mjdmc/a.py:3"]
+

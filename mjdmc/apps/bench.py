@@ -360,8 +360,8 @@ def markdown(results: dict, command: str) -> str:
     cp = results.get("coupled")
     if cp and cp.get("by_route"):
         lines += ["", f"The separating rule's coupled x-y-z problems (6 variables, the pair, obstacle and tilt rows), "
-                      f"recorded in the swap N = {cp['agents']} closed loop ({cp['problems']} problems: the per-agent "
-                      "QP of issue 12) and replayed one at a time by each route: the compiled kernel (the default, "
+                      f"recorded in the swap N = {cp['agents']} closed loop ({cp['problems']} problems, one QP per "
+                      "agent and step) and replayed one at a time by each route: the compiled kernel (the default, "
                       "`mjdmc.control.optimization.compiled`) and the NumPy kernel with DAQP and with ProxSuite "
                       "(`control.coupled_solver`).", "",
                   "| route | median [µs] | p99 [µs] | vs default (median) |", "|---|---|---|---|"]

@@ -187,7 +187,7 @@ class FolderLock:
     `.NAME.lock`, created for the lock and removed on release.
 
     A process that opened the file just before its holder removed it finds, once it has the lock,
-    that the name no longer leads to the file it locked, and tries again.  Waiting longer than
+    that the name leads to another file than the one it locked, and tries again.  Waiting longer than
     LOCK_WAIT is a one-line MjdmcError naming the contention."""
 
     def __init__(self, path: Path, key: str = "--out"):

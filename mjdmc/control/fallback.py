@@ -5,8 +5,8 @@ rule: a failsafe takes over and holds the position and yaw it had then, by the s
 of (4.1) alone (`PositionHold`, u = clip(-K s + K[0] target), the plant tests' controller).  It
 keeps sending its position, as an agent that is not a DMC agent does
 (`mjdmc.control.multiagent.outsiders.held_messages`), so the others know where it is: an
-obstacle they must avoid.  The other agents are stepped by the team as before
-(`DmcTeam.step_agents`); for a team controller that is not ours, its commands of the hovering
+obstacle they must avoid.  The other agents are stepped by the team, each from its own state
+and inbox (`DmcTeam.step_agents`); for a team controller that is not ours, its commands of the hovering
 agents are replaced.
 """
 

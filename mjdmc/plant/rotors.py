@@ -3,9 +3,8 @@
 The robot file (`models/quad.xml`) declares each rotor as a motor on an unrotated site: a thrust
 g f along the site's z axis and a reaction torque c f about it, f the command in the motor's
 `ctrlrange` [N].  MuJoCo computes a site transmission's moment from the site's Jacobian, O(nv)
-per motor and step, so N quads (4N motors, 6N dofs) cost O(N^2) per physics step: at N = 256
-that was most of `mj_step` (BENCHMARKS.md, "The physics at large N").  In the scene each motor
-instead acts on its quad's free joint (`joint_transmission`), whose moment is the gear itself,
+per motor and step, so N quads (4N motors, 6N dofs) would cost O(N^2) per physics step
+(BENCHMARKS.md, "The physics at large N").  In the scene each motor acts on its quad's free joint (`joint_transmission`), whose moment is the gear itself,
 on the free joint's dofs (translation in the world frame, rotation in the body frame):
 
     gear = (g z_b, g p_y, -g p_x, c),

@@ -50,7 +50,7 @@ class ContactMonitor:
         self._ground = mujoco.mj_name2id(scene.model, mujoco.mjtObj.mjOBJ_GEOM, "ground")
         self._z = scene.qpos_adr + 2
         self._flown = np.zeros(scene.n_agents, dtype=bool)
-        self._all_flown = False  # every quad has flown: `_flown` no longer changes
+        self._all_flown = False  # every quad has flown: `_flown` stays as it is
         self.counts = ContactCounts()
 
     def update(self) -> None:

@@ -93,7 +93,7 @@ ENV_METRICS: dict[str, tuple[str, str]] = {
     "caller_agents": ("-", "the agents left to the caller"),
 }
 
-#: old key: what it is now (files written before the rename)
+#: a key of the metrics files of earlier versions: what it holds, under its name in these
 RENAMED: dict[str, str] = {
     "qp_failures": "in a file without a `softened_problems` key, `qp_failures` counts the softened problems: it is "
                    "that file's `softened_problems`",

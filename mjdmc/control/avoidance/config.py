@@ -55,10 +55,8 @@ class AvoidanceConfig:
             in-neighbours' messages) or "range" (every agent within `sensing_range` of it,
             whatever the graph; `mjdmc.control.multiagent.network`).  Consensus always uses the graph.
         sensing_range: [m] the range of "range" sensing (and of the separating rule's neighbours
-            and obstacles), > 2 r_s.  The default, 12 m, is measured for the separating rule
-            (docs/avoidance.md): flying the generated swarms at up to 3.2 m/s, two agents' plans
-            first came within the rule's conflict distance when the agents were at most 9.7 m
-            apart, so every pair is sensed before its rows are needed.
+            and obstacles), > 2 r_s.  The default, 12 m, senses every pair of the generated swarms
+            before the separating rule needs its rows (docs/avoidance.md, "Range sensing").
     """
 
     method: str = "none"

@@ -31,16 +31,13 @@ still keeps 2 r_s when each lands up to `reserve` off its plan.  Optionally
 the reserve grows with how far the agent does land off its plan:
 `params.reserve_gain` g adds g times a decaying peak (time constant
 `params.reserve_window`, 2 s) of |position - the agent's plan for this
-step| (0 by default: measured, it helped less than the fixed reserve,
-docs/avoidance.md).
+step| (0 by default; docs/avoidance.md compares it with the fixed reserve).
 
 Drift (`params.drift_steps` K, 0 = off, the default; `params.drift_window`,
 0.5 s): each agent's own rows hold on y_hat_i(k) + min(k, K) d_i instead of
 y_hat_i(k), d_i a moving average (time constant `drift_window`) of where the
 agent lands against its plan per control step.  Under wind and gusts an agent
-keeps landing off its plan in the same direction (measured on the 16-agent
-swap under every disturbance at once: 4 cm per step, its plan 0.12 m off
-0.25 s ahead, against 1 mm and 8 mm in still air; docs/avoidance.md), which
+keeps landing off its plan in the same direction (docs/avoidance.md, "Drift"), which
 the DMC's constant correction (4.14) does not carry along the horizon; the
 drift term extrapolates it over the first K steps, so that the agent keeps
 its own side of each plane where it will really be.  Each row's lower bound

@@ -31,7 +31,7 @@ READINGS = {
     # N m); "cumulative": u_f + u^- + du(1) + .. + du(q) within the limits for each q (the input the
     # q-th move leaves), the barrier (5.6) on those sums
     "rate_bounds": ("command", "mpc", "mixed_units", "cumulative"),
-    # where the setpoint trajectory (4.4) starts: "previous" (the default since docs/readings.md): where the
+    # where the setpoint trajectory (4.4) starts: "previous" (the default; docs/readings.md): where the
     # previous step's trajectory had it for this instant, a first-order filter of the desired position over
     # time; "measured": at the measured output
     "setpoint_start": ("previous", "measured"),
@@ -63,12 +63,10 @@ class DmcConfig:
         coupled_solver: the same for the coupled x-y-z problems (a rule that couples the axes: the
             separating rule, ours).  By default "compiled" (ours) in the barrier mode with mu > 0, the
             only mode it solves, and DAQP otherwise: on these problems (6 variables, a
-            few hundred nearly parallel rows) it returns the NumPy kernel's optimum (median relative
-            difference 3e-13 on the 16-agent swap's 3200 recorded problems) about seven times faster
-            (BENCHMARKS.md).  Of the qpsolvers backends DAQP, not ProxSuite: ProxSuite's answer
-            depends in its last bits on where its buffers lie in memory, so the same run flown in two
-            processes parts (measured: 8 of 20 recorded problems; DAQP 0 of 20; docs/avoidance.md,
-            "Determinism").
+            few hundred nearly parallel rows) it returns the NumPy kernel's optimum to the solver
+            tolerance.  Of the qpsolvers backends DAQP, not ProxSuite: ProxSuite's answer depends in
+            its last bits on where its buffers lie in memory, so the same run flown in two processes
+            may part (docs/avoidance.md, "Determinism"; the speeds: BENCHMARKS.md).
         input_constraint: "barrier" (5.6) or "hard" (plain-QP bounds).
         consensus: reading of (4.3), see `mjdmc.control.multiagent.consensus`.
         engine: "batched" (all agents stepped together, one kernel call per

@@ -10,8 +10,8 @@ problem alone: so the team's coupled problems form one group, padded with
 inactive rows (0, +-inf) to the largest problem's row count, and no
 `ROW_QUANTUM` shapes are needed for a problem to get the same answer alone
 as in the team's batch.  Compiled because the NumPy assembly (gathers,
-padding, one group per row capacity) cost about as much as the compiled
-solve itself on the 16-agent swap (BENCHMARKS.md).
+padding, one group per row capacity) costs about as much as the compiled
+solve itself (docs/dmc.md, "Measurements behind the implementation").
 """
 
 from __future__ import annotations

@@ -5,17 +5,16 @@ Adjacency: a_ij = 1 when agent i receives from agent j (2.2).
 Reading of (4.3) (docs/dmc.md).  (4.3) as printed assigns a
 consensus sum, times delta, to the inputs tau_phi, tau_theta, T_bar, tau_psi,
 yet the text says it "is used to determine the desired positions x_d, y_d,
-z_d, psi_d".  Three readings are implemented:
+z_d, psi_d".  Three readings are implemented (how each flies: docs/dmc.md, "Measurements behind
+the implementation"):
 
 * ``"euler_step"`` (default, the printed (4.3) taken as the desired position):
       x_d,i = x_i + delta sum_j a_ij (x_j - x_i - x_r,ij),
   one Euler step of the single-integrator consensus (2.6)-(2.8) from the
-  current positions.  Flown in MuJoCo it reaches the thesis' 4-agent ring in
-  ~109 s at 5 cm, against Table 6.2's 108-111 s, with tilt below 0.07 rad.
+  current positions.
 * ``"normalised"``:
       x_d,i = x_i + (1/d_i) sum_j a_ij (x_j - x_i - x_r,ij),
-  the neighbours' average of where they say i should be: ~25 s to 5 cm and
-  tilts near 1 rad with the thesis' DMC tuning.
+  the neighbours' average of where they say i should be.
 * ``"information_state"``: each agent keeps an information
   state xi_i (x, y, psi), xi_i(0) = its start, updated with its
   neighbours' broadcast xi_j as xi_i <- xi_i + delta sum_j a_ij (xi_j - xi_i

@@ -8,11 +8,9 @@ Our extension for swaps and goal assignments (`shape = "goals"`): each agent
 has an absolute goal g (x, y, z) [m] and flies to it with no consensus (the
 graph is then used only by avoidance with `neighbours = "graph"`).  Its
 desired position is a point at most `lead` [m] ahead of it on the straight
-line to its goal, x_d = x + (g - x) min(1, lead / |g - x|), and psi_d = 0:
-setting x_d = g at once would make the thesis' DMC (alpha = 0.6) cross 16 m
-at up to 6 m/s on the tilt limit, while a lead of 3 m cruises at about
-1.4 m/s with a tilt of about 0.11 rad and arrives about as early (measured
-on the linear plant: docs/avoidance.md).  Its slot offsets are
+line to its goal, x_d = x + (g - x) min(1, lead / |g - x|), and psi_d = 0, so
+that the thesis' DMC (alpha = 0.6) cruises instead of flying on the tilt limit (docs/dmc.md,
+"Measurements behind the implementation").  Its slot offsets are
 the goals' x, y and its altitudes their z, so the formation error of the
 metrics (slots relative to the team's centre) is zero exactly when every
 agent is at its goal up to a common shift, which absolute goal tracking

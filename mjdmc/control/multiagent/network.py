@@ -59,7 +59,7 @@ class Network:
 
 
 #: up to this many (receiver, agent) pairs `within_range` tests them all at once; beyond, a k-d tree proposes
-#: the candidates (O(N log N) instead of O(A N); faster from about N = 32, measured)
+#: the candidates (O(N log N) instead of O(A N); docs/dmc.md, "Measurements behind the implementation")
 DENSE_PAIRS = 1024
 
 

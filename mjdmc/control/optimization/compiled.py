@@ -33,11 +33,10 @@ counters), with its two solvers replaced by compiled ones:
 Rows that every point of the rate box satisfies are left out: the barrier's
 iterates stay inside the box, so they never bind (the same optimum).
 
-Why: the coupled x-y-z problems of the separating rule (6 variables, a few
-hundred rows) took about 340 us each through NumPy's small-array calls,
-DAQP and HiGHS, compiled about 46 us (3200 problems of the 16-agent swap,
-docs/avoidance.md, "The coupled problems' route"); each problem is solved
-alone in a loop, so its answer does not depend on the batch it is in.
+Why compiled: the coupled x-y-z problems of the separating rule (6 variables, a few hundred
+rows) cost mostly NumPy's small-array calls, DAQP's and HiGHS' overheads (docs/avoidance.md,
+"The coupled problems' route").  Each problem is solved alone in a loop, so its answer does not
+depend on the batch it is in.
 
 Only the barrier mode with mu > 0 is compiled (`control.coupled_solver =
 "compiled"` requires it: `kernel.check_route`).  Numba compiles on the first

@@ -2,8 +2,8 @@
 
 The move problems are tiny (n = n_u = 2 per axis, 3 n_u when a rule couples
 x, y and z) and many (every agent and axis), so the kernel works on stacks
-(B, n, n) / (B, n).  For n = 2 the closed forms below are exact and about
-ten times faster than LAPACK's batched calls; for other n, numpy.linalg.
+(B, n, n) / (B, n).  For n = 2 the closed forms below are exact (and faster than LAPACK's
+batched calls: docs/dmc.md, "Measurements behind the implementation"); for other n, numpy.linalg.
 Every caller - one problem or a whole team - goes through these functions,
 so a problem gets the same rounding whichever way it is batched.
 """

@@ -19,7 +19,7 @@ rule that couples axes it changes from step to step.
   `proxqp.dense.solve` that qpsolvers calls cannot change them.
   Working set (exact, on by default): most rows are redundant (neighbouring
   rows of G are nearly parallel), and ProxSuite's cost grows with the number
-  of rows (~45 us for 4 rows, ~1.5 ms for 360).  So the QP is first solved
+  of rows (docs/dmc.md, "Measurements behind the implementation").  So the QP is first solved
   with a few rows - the previous solution's active rows and those the
   box-constrained optimum violates most - and rows still violated by the
   solution are added until none is (at most `MAX_ROUNDS` rounds, else the
@@ -27,7 +27,7 @@ rule that couples axes it changes from step to step.
   is the solution of the full one (its feasible set is a subset).  The
   reduced QPs of two variables (the per-axis problems, n_u = 2) are solved
   exactly by enumeration (`mjdmc.control.optimization.small_qp`), not by
-  ProxSuite, whose iterations stalled on some of them.  Before
+  ProxSuite, whose iterations can stall on such tiny, badly scaled problems.  Before
   any of this, when the QP has rows only (the barrier's Newton steps), the
   previous solve's active rows are tried as a verified active-set guess
   (`mjdmc.control.optimization.active_set`).
@@ -35,8 +35,7 @@ rule that couples axes it changes from step to step.
   called directly with exactly the arrays that `qpsolvers.solve_qp(...,
   solver="daqp")` hands it (the finite rows stacked one-sided, the box as
   DAQP's simple bounds), so its answers are bit for bit qpsolvers' without
-  qpsolvers' per-call overhead (about half of each call at 6 variables and
-  ~400 rows; BENCHMARKS.md).
+  qpsolvers' per-call overhead (docs/dmc.md, "Measurements behind the implementation").
 * `QpsolversBackend` (any other installed qpsolvers backend by name): a
   fresh `qpsolvers.solve_qp` call with the finite rows only.
 """
@@ -152,7 +151,7 @@ class ProxqpBackend:
         settings.eps_primal_inf = 1e-12
         settings.eps_dual_inf = 1e-12
         # caps on outer and inner iterations: a failure (reported, counted) in ~0.1 s rather than
-        # a stall (with the defaults one such problem took 460 s)
+        # a stall of minutes under ProxSuite's defaults (docs/dmc.md, "Measurements behind the implementation")
         settings.max_iter = 200
         settings.max_iter_in = 200
         # must be chosen before init() (ProxSuite 0.7-0.8 crashes if changed between init and solve)

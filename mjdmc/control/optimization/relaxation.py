@@ -12,8 +12,8 @@ through `highspy` on a persistent model: the matrix [C, -1; C, +1] is passed
 when C changes (never, for the thesis' per-axis rows) and otherwise each call
 changes only bounds (inactive rows get infinite ones), so HiGHS restarts from
 its previous basis (and, should that stall, once more from scratch before the
-failure is reported).  About 20x faster than building
-the problem with `scipy.optimize.linprog` per call (same solver; BENCHMARKS.md).
+failure is reported).  The same solver as `scipy.optimize.linprog`, without building the problem
+per call (docs/dmc.md, "Measurements behind the implementation").
 """
 
 from __future__ import annotations

@@ -7,9 +7,8 @@ active rows, so it is one of: the unconstrained minimiser, the minimiser on one 
 (a line), or the point where two rows' bounds meet.  Every such candidate is formed at once
 (numpy, no iteration) and the feasible one of least cost is the optimum: it is feasible, and
 the optimum is among the candidates.  The working-set QPs of `qp_backend` (a few rows each)
-go here instead of ProxSuite, whose interior iterations on some of these tiny, badly scaled
-problems took thousands of iterations (up to 0.2 s for one 2 x 12 problem, BENCHMARKS.md);
-an infeasible problem returns None and the caller's full QP decides, as before.
+go here instead of ProxSuite (why: docs/dmc.md, "Measurements behind the implementation"); an
+infeasible problem returns None, and the caller's full QP decides.
 """
 
 from __future__ import annotations
