@@ -301,3 +301,19 @@ def test_barrier_weight_zero_with_output_rows_is_the_qp_under_the_rows(x_axis):
     wide = MoveOptimizer(model, "hard").solve(e, -1e3, 1e3, low, high)
     np.testing.assert_allclose(sol.moves, wide.moves, rtol=0, atol=1e-6)
     assert np.abs(unconstrained).max() > 1.0  # outside the box [-1, 1] that mu = 0 ignores
+
+
+def test_timer_adds_the_blocks_time_over_its_parts_to_the_indexed_entries_only():
+    import time
+
+    from mjdmc.control.dmc.agents import timer
+
+    record = np.zeros((3, 4))
+    start = time.perf_counter()
+    with timer(record, (np.array([0, 2]), slice(0, 3)), parts=3):
+        time.sleep(0.03)
+    elapsed = time.perf_counter() - start
+    assert np.count_nonzero(record) == 6 and 0.03 / 3 <= record[0, 0] == record[2, 2] <= elapsed / 3
+    with pytest.raises(ValueError), timer(record, 1):
+        raise ValueError  # the time of a block that raises is recorded too
+    assert np.count_nonzero(record[1]) == 4

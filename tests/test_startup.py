@@ -42,3 +42,17 @@ def test_a_thesis_run_loads_neither_the_recording_nor_the_figures_nor_qpsolvers(
     loaded = loaded_after(f"from mjdmc.apps.cli import main\nassert main(['run', 'thesis/case2', '--duration', "
                           f"'0.05', '--out', {str(tmp_path / 'o')!r}, '--quiet']) == 0")
     assert "mujoco" in loaded and not {"rerun", "matplotlib", "qpsolvers"} & set(loaded)
+
+
+def test_a_scenario_names_the_dmc_controller_without_importing_the_team():
+    """The controller registry names the built-in "dmc" and imports its team on the first look-up."""
+    probe = ("import sys\nfrom mjdmc.scenario import load_scenario\nload_scenario('thesis/case2')\n"
+             "from mjdmc.control.protocol import controller_factory, controller_names\n"
+             "assert 'dmc' in controller_names() and 'mjdmc.control.multiagent.team' not in sys.modules\n"
+             "from mjdmc import register_controller\n"
+             "try:\n    register_controller('dmc', lambda scenario, scene: None)\nexcept Exception as err:\n"
+             "    print(err)\n"
+             "assert controller_factory('dmc').__module__ == 'mjdmc.control.multiagent.team'\n")
+    done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip() == "controller 'dmc' is registered already (pass replace=True)"
