@@ -35,9 +35,7 @@ from mjdmc.errors import ConfigError, MjdmcError
 
 if TYPE_CHECKING:  # imported where they are used, so that importing this module stays light
     from mjdmc.control.protocol import StepTelemetry, TeamController
-    from mjdmc.plant.scene import Scene
     from mjdmc.plant.state import AgentStates
-    from mjdmc.realism import Realism
     from mjdmc.scenario import Scenario
     from mjdmc.sim.loop import Override, StepRecord
     from mjdmc.sim.plant import Plant
