@@ -3,7 +3,8 @@
     .venv/bin/python tools/trajectory_hashes.py [--out FILE] [--check FILE]
 
 Each run is short (2-4 s simulated); its hash is SHA-256 over every array of `RunResult.trajectory`
-(names sorted, raw bytes) and the metrics that do not measure wall time.  `--out` writes the hashes
+(names sorted, raw bytes; `solve_time`, a wall time, left out); `--metrics` adds the metrics that do
+not measure wall time (a change that adds a metric then changes the hash).  `--out` writes the hashes
 as JSON; `--check FILE` compares with hashes written before and exits 1 on any difference.  Hashes
 are exact bit patterns: compare runs made on the same machine and library versions.
 """
@@ -48,7 +49,7 @@ def _strip(value):
     return value
 
 
-def trajectory_hash(result) -> str:
+def trajectory_hash(result, metrics: bool = False) -> str:
     digest = hashlib.sha256()
     for name in sorted(result.trajectory):
         if name == "solve_time":
@@ -57,7 +58,8 @@ def trajectory_hash(result) -> str:
         digest.update(name.encode())
         digest.update(str(array.dtype).encode() + str(array.shape).encode())
         digest.update(array.tobytes())
-    digest.update(json.dumps(_strip(result.metrics), sort_keys=True, default=str).encode())
+    if metrics:
+        digest.update(json.dumps(_strip(result.metrics), sort_keys=True, default=str).encode())
     return digest.hexdigest()
 
 
@@ -65,12 +67,13 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", help="write the hashes to this JSON file")
     parser.add_argument("--check", help="compare with the hashes of this JSON file; exit 1 on a difference")
+    parser.add_argument("--metrics", action="store_true", help="hash the metrics too (those not of wall time)")
     args = parser.parse_args(argv)
     from mjdmc.run import load_scenario, simulate
 
     hashes = {}
     for label, name, overrides in RUNS:
-        hashes[label] = trajectory_hash(simulate(load_scenario(name, overrides)))
+        hashes[label] = trajectory_hash(simulate(load_scenario(name, overrides)), args.metrics)
         print(f"{label:26s} {hashes[label]}", flush=True)
     if args.out:
         with open(args.out, "w") as f:

@@ -38,6 +38,10 @@ METRICS: dict[str, tuple[str, str]] = {
     "last_constraint_active_s": ("s", "the last control instant at which some agent had an active output "
                                       "constraint; null: never"),
     "final_formation_error_m": ("m", "the formation error at the end (a campaign's run is completed below 0.1 m)"),
+    "time_to_goal_s": ("s", "the first control instant after which the formation error stays below the completion "
+                            "tolerance (0.1 m) to the end; null: never"),
+    "path_ratio": ("-", "the median over agents of the path flown (control-rate samples) over the straight line "
+                        "from its start to its end; agents ending within 1 m of their start left out (null: all)"),
     "final_yaw_rad": ("rad", "each agent's yaw at the end"),
     "half_altitude_time_s": ("s", "per agent, the first control instant above half its slot's altitude; null: "
                                   "never (Case 1's narrative, `mjdmc.apps.thesis_items`)"),

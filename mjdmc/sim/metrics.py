@@ -102,6 +102,22 @@ def consensus_time(time: np.ndarray, error: np.ndarray, tolerance: float = DEFAU
     return float(time[above[-1] + 1])
 
 
+#: [m] an agent whose start and end are closer than this is left out of `path_ratio` (it had no way to go)
+PATH_RATIO_MIN_DISTANCE = 1.0
+
+
+def path_ratio(position: np.ndarray) -> float | None:
+    """The median over agents of the path length (control-rate samples) over the straight line from start to
+    end, of positions (T, N, 3) [m]; agents that end within PATH_RATIO_MIN_DISTANCE of their start are
+    left out (None: every agent is)."""
+    if len(position) < 2:
+        return None
+    length = np.linalg.norm(np.diff(position, axis=0), axis=2).sum(axis=0)
+    straight = np.linalg.norm(position[-1] - position[0], axis=1)
+    moved = straight >= PATH_RATIO_MIN_DISTANCE
+    return float(np.median(length[moved] / straight[moved])) if moved.any() else None
+
+
 def solve_time_stats(solve_time: np.ndarray) -> dict[str, dict[str, float]] | None:
     """Per axis: mean, p50, p99 of the per-step computation time [ms] over all agents and steps,
     from solve_time (T, N, 4) [s]; None if the controller reported none (NaN)."""
@@ -179,6 +195,8 @@ def summarise(name: str, traj: dict, sim, offsets: np.ndarray, altitudes: np.nda
         "flipped_agents": flipped_agents(euler),
         "last_constraint_active_s": last_constraint_time(traj),
         "final_formation_error_m": float(error[-1]),
+        "time_to_goal_s": consensus_time(traj["time"], error, COMPLETION_TOLERANCE),
+        "path_ratio": path_ratio(traj["position"]),
         "completion": completion_report(traj["time"], traj["position"], traj["velocity"], offsets, altitudes,
                                         sim.scene.obstacle_centers_at(traj["time"][-1]),
                                         sim.scene.obstacle_radii),
