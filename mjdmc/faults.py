@@ -25,6 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from mjdmc.errors import ConfigError
+from mjdmc.settings import INTEGER, NUMBER, STRING, check_fields, setting
 
 FAULT_KINDS = ("motor_out", "silent", "frozen", "hover")
 #: the kinds that act on what an agent sends (applied by the message channel)
@@ -38,9 +39,11 @@ TIME_TOLERANCE = 1e-9
 class Fault:
     """One fault: agent (1-based), from `time` [s] on, of `kind` (one of FAULT_KINDS)."""
 
-    agent: int
-    time: float
-    kind: str
+    agent: int = setting(kind=INTEGER, doc="the failing agent, 1-based", required=True, rule="an agent number 1..N")
+    time: float = setting(kind=NUMBER, doc="the fault acts from this instant to the end of the run", unit="s",
+                          range="[0, inf)", required=True)
+    kind: str = setting(kind=STRING, doc="a dead rotor (MuJoCo only), a silent or frozen radio, a failsafe hover",
+                        choices=FAULT_KINDS, required=True, rule="each kind once per agent")
 
     @property
     def index(self) -> int:
@@ -56,11 +59,7 @@ def validate_faults(faults: tuple[Fault, ...], n_agents: int, plant: str) -> Non
         if isinstance(fault.agent, bool) or not isinstance(fault.agent, (int, np.integer)) \
                 or not 1 <= fault.agent <= n_agents:
             raise ConfigError(f"{where}.agent: expected an agent number 1..{n_agents}, got {fault.agent!r}")
-        if isinstance(fault.time, bool) or not isinstance(fault.time, (int, float)) \
-                or not (np.isfinite(fault.time) and fault.time >= 0):
-            raise ConfigError(f"{where}.time: expected a number of seconds >= 0, got {fault.time!r}")
-        if fault.kind not in FAULT_KINDS:
-            raise ConfigError(f"{where}.kind: expected one of {list(FAULT_KINDS)}, got {fault.kind!r}")
+        check_fields(fault, where)
         if fault.kind == "motor_out" and plant != "mujoco":
             raise ConfigError(f"{where}.kind: \"motor_out\" needs plant = \"mujoco\" (the thesis' {plant} model has "
                               f"no rotors), got plant = {plant!r}")

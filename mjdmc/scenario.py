@@ -1,86 +1,13 @@
 """Scenario files (TOML): the public schema, strict validation, `--set` overrides.
 
-Every key is checked; an error names the dotted key and what was expected,
-in one line (`ConfigError`).  Schema (defaults are Table 6.1's):
-
-    name = "case2"                 # required
-    duration = 200.0               # simulated seconds, required
-    controller = "dmc"             # a registered controller (mjdmc.control.protocol)
-    seed = 0                       # seeds every random draw: start jitter, sensor noise, losses, gusts
-    start_jitter = 0.0             # [m] std. dev. of a random x-y offset of every start (0: none)
-    description = "..."            # optional
-    plant = "mujoco"               # | "linear" | "nonlinear": the thesis' models (mjdmc.sim.plant)
-    [physics]     timestep = 0.002,
-                  the air (MuJoCo only; all off by default, mjdmc.sim.aerodynamics):
-                  wind = [vx, vy, vz] [m/s], gust = std. dev. [m/s] (seeded), gust_time = 1.0 [s],
-                  drag = false (linear rotor drag), ground_effect = false, downwash = false,
-                  mixer = "clip" | "attitude" (rotor forces out of [0, f_max]: each clipped, or the
-                  torques kept and the thrust moved, ours; mjdmc.plant.mixer)
-    [control]     sample_time = 0.05, prediction_horizon = 180, control_horizon = 2,
-                  move_suppression = 1.001 | {x, y, z, psi}, setpoint_filter = 0.6,
-                  barrier_weight = 1.0, torque_limit = 12.0, thrust_limit = 20.0,
-                  solver = "proxqp" (the per-axis problems), coupled_solver = "compiled" (the coupled
-                  x-y-z problems of the separating rule; the default in the barrier mode, "daqp" in
-                  the hard one; or any qpsolvers backend), input_constraint = "barrier" | "hard",
-                  consensus = "euler_step" | "normalised" | "information_state",
-                  engine = "batched" | "per_agent" (identical results; mjdmc.control.multiagent.team),
-                  readings of the thesis' open passages (mjdmc.control.dmc.config.READINGS,
-                  docs/readings.md): move_suppression_form = "diagonal" | "identity" |
-                  "diagonal_added", step_response = "input" | "normalised",
-                  rate_bounds = "command" | "mpc" | "mixed_units" | "cumulative",
-                  setpoint_start = "measured" | "previous", correction = "current" | "printed",
-                  initial_input = "hold" | "zero" (u^- of (4.10) at t = 0),
-                  tilt_limit = rad (ours; default none, the thesis: rows |theta_hat|, |phi_hat| <=
-                  tilt_limit on the predicted world-aligned tilt at 27 sampled steps of the horizon, in (0, pi/2))
-    [formation]   shape = "ring" | "explicit" | "goals", radius = 7.5, altitude = 15.0,
-                  altitude_step = 0.0, offsets = [[dx, dy], ...] (explicit),
-                  goals = [[x, y, z], ...] (goals, ours: absolute goals, one per agent, z > 0;
-                  no consensus, psi_d = 0), lead = 3.0 [m] (goals: the desired position is at
-                  most this far ahead on the line to the goal)
-    [topology]    adjacency = N x N of 0/1 (a_ij = 1: i receives from j), required
-    [avoidance]   method = "none" | "case1" .. "case4" | "separating" | a registered rule (case = 0..4
-                  is an alias of "none", "case1" .. "case4"), safety_radius = 0.75, distance = r_a,
-                  directions = [...] (Case 2), evasion = [...] (Case 3),
-                  rule = "shape" | "side" (Cases 2, 4), evasion_floor = z [m] (Cases 1, 3; variants
-                  only), ground_row = false | true (Case 1: with z_max (5.12), the complementary
-                  z_min = 0 that (5.14) has), params = {...} (a registered rule's own parameters),
-                  neighbours = "graph" | "range" (whom the rule knows of: the consensus in-neighbours,
-                  the thesis' reading and the default, or every agent within sensing_range),
-                  sensing_range = 12.0 [m] (> 2 r_s; also the separating rule's range),
-                  bound = "prediction" | "moves" (readings of (5.4)-(5.5): the rows bound x_hat =
-                  f + G du, or the moves' own effect from the measured output, x_m + G du),
-                  rows = "horizon" | "conflict" | "from_conflict" (Cases 2, 4: the horizon steps
-                  that carry the rows: all, the earliest conflict step only, or from it on)
-                  "separating" (ours, mjdmc.control.avoidance.separating), params:
-                  steps = K (0: the whole horizon; else rows over the first K steps), step_growth
-                  = 0.2 (the constrained steps' spacing grows by this fraction), margin = 0.1 [m]
-                  (planning margin over r_s), tightening = 0.001 [m per step] (the floor r_s +
-                  min(margin / 2, tightening (k - 1))), stiffness = 100 (>= 1, the first steps' row
-                  scale), conflict = 2.0 [m] (rows for pairs whose plans come within 2 (r_s +
-                  margin) + conflict), reserve = 0.1 [m] (added to r_s in the agent's own half of
-                  each plane: room for landing off its plan), reserve_gain = 0.0 (adds this times a
-                  decaying peak of how far the agent lands from its plan), reserve_window = 2.0 [s]
-                  (that peak's time constant), drift_steps = 0 (K: the own rows hold on the
-                  prediction plus min(k, K) times the average per-step landing error; 0: off),
-                  drift_window = 0.5 [s] (that average's time constant),
-                  deadlock_time = 2.0 [s], deadlock_speed = 0.2 [m/s],
-                  deadlock_band = 0.3 [m], deadlock_angle = 25.0 [deg], deadlock_hold = 8.0 [s]
-                  (mjdmc.control.avoidance.separating, docs/avoidance.md); a rule may imply settings
-                  the scenario does not write (`Scenario.method_defaults`; the separating rule's:
-                  docs/avoidance.md, "What the method sets")
-    [[agents]]    start = [x, y, z, psi]      (at least one)
-    [[obstacles]] center = [x, y, z], radius = r, velocity = [vx, vy, vz] [m/s] (default 0: static; else
-                  a sphere at center + velocity t, mjdmc.sim.moving_obstacles)
-    [sensing]     (absent: the controller reads the exact state; mjdmc.sim.sensing)
-                  position_noise = 0.0 [m], velocity_noise = 0.0 [m/s], attitude_noise = 0.0 [rad],
-                  rate_noise = 0.0 [rad/s], acceleration_noise = 0.0 [m/s^2] (white, seeded),
-                  rate = the position fix [Hz] (1/rate a whole number of control periods; default
-                  every period), estimator = "none" | "kalman" (mjdmc.control.estimation)
-    [communication] delay = 0.0 [s] (whole control periods), loss = 0.0 (probability per message,
-                  seeded), burst = 1 (consecutive messages per loss), range = [m] (default: none)
-                  (the DMC team's messages: mjdmc.control.multiagent.channel)
-    [[faults]]    agent = 1-based, time = [s], kind = "motor_out" | "silent" | "frozen" | "hover"
-                  (mjdmc.faults; motor_out on MuJoCo only)
+Every key is checked; an error names the dotted key and what was expected, in one line (`ConfigError`).
+Each key is declared once, as a field of the configuration that holds it (`mjdmc.settings`: kind,
+default, unit, range or choices, meaning); `Scenario` holds the top-level keys and the tables.  From
+these declarations come `SCHEMA` (the kinds the file's values are checked against), the required keys,
+the keys within the arena bound (`MAGNITUDES`), the defaults and the table of every key in docs/cli.md
+("Scenario keys", `keys_markdown`; tools/scenario_keys.py writes it).  What involves several keys
+(the timing, the adjacency against the agents, a rule's parameters, the limits that keep a run in
+memory) is checked here and by the configurations, each naming its key.
 
 Overrides: `key.path=value` where value is a TOML value (a bare word is a
 string); list items are addressed by 1-based position, as agents are
@@ -89,23 +16,17 @@ numbered: `agents.2.start=[0, 0, 0, 0]`, `avoidance.directions.1=y`,
 an array of tables is a TOML inline array:
 `--set 'faults=[{agent = 1, time = 5.0, kind = "motor_out"}]'`.
 
-Limits (docs/cli.md): `name` is a plain file name (it is the default output
-folder `out/<name>`); `duration` is a whole number of control periods, at
-least one; `seed` >= 0; `control.sample_time` <= MAX_SAMPLE_TIME;
-`physics.timestep` divides it into at most MAX_SUBSTEPS steps and is at
-least MIN_TIMESTEP; so that a run fits in memory, at most MAX_AGENTS
-agents, horizons up to MAX_PREDICTION_HORIZON and MAX_CONTROL_HORIZON,
-agents x n_p x n_u <= MAX_CONTROLLER_SIZE and agents x duration /
-sample_time <= MAX_AGENT_PERIODS; every position, length, speed and noise
-level (MAGNITUDES) within the arena bound +-MAX_MAGNITUDE (`mjdmc.bounds`);
-no NaN or infinity anywhere, `avoidance.params` included; the file at most
-4 MiB and nested at most 32 deep, `--set` keys and values too
-(`mjdmc.toml_files`).
+The limits and why (docs/cli.md, "Limits, and why"): at most MAX_AGENTS agents, agents x n_p x n_u <=
+MAX_CONTROLLER_SIZE and agents x duration / sample_time <= MAX_AGENT_PERIODS; `physics.timestep` at
+least MIN_TIMESTEP and at most MAX_SUBSTEPS steps per control period; no NaN or infinity anywhere,
+`avoidance.params` included; the file at most 4 MiB and nested at most 32 deep, `--set` keys and
+values too (`mjdmc.toml_files`).
 """
 
 from __future__ import annotations
 
 import copy
+import dataclasses
 import math
 import os
 import tomllib
@@ -121,77 +42,32 @@ from mjdmc.bounds import MAX_MAGNITUDE
 from mjdmc.control.avoidance import CASE_METHODS, AvoidanceConfig
 from mjdmc.control.avoidance.rules import implied_settings
 from mjdmc.control.dmc.config import DmcConfig
-from mjdmc.control.feedback.limits import ControlLimits
 from mjdmc.control.feedback.linear_model import AXES
 from mjdmc.control.multiagent.channel import CommunicationConfig
 from mjdmc.control.multiagent.consensus import validate_adjacency
 from mjdmc.control.multiagent.formation import FormationConfig, altitudes
 from mjdmc.control.multiagent.team import dmc_controller  # noqa: F401  (registers the "dmc" controller)
-from mjdmc.control.protocol import controller_factory
+from mjdmc.control.protocol import PARAMS_KEY, controller_spec
 from mjdmc.errors import ConfigError
 from mjdmc.faults import Fault, validate_faults
-from mjdmc.plant.mixer import check_mixer
+from mjdmc.plant.mixer import MIXERS
 from mjdmc.plant.scene import Obstacle
 from mjdmc.resources import resolve_scenario
+from mjdmc.settings import (INTEGER, MATRIX, NUMBER, STRING, TABLE, VECTOR4, Key, Setting, convert, declared_keys,
+                            from_table, markdown_rows, setting, table)
 from mjdmc.sim.aerodynamics import AeroConfig
 from mjdmc.sim.loop import whole_periods
 from mjdmc.sim.plant import PLANTS
 from mjdmc.sim.sensing import SensingConfig
 from mjdmc.toml_files import MAX_NESTING, check_nesting, read_toml_file, text_nesting
 
-NUMBER = "a number"
-INTEGER = "an integer"
-STRING = "a string"
-
-SCHEMA: dict[str, Any] = {
-    "name": STRING, "duration": NUMBER, "seed": INTEGER, "start_jitter": NUMBER, "description": STRING,
-    "controller": STRING, "plant": STRING,
-    "physics": {"timestep": NUMBER, "wind": "vector3", "gust": NUMBER, "gust_time": NUMBER, "drag": "boolean",
-                "ground_effect": "boolean", "downwash": "boolean", "mixer": STRING},
-    "sensing": {"position_noise": NUMBER, "velocity_noise": NUMBER, "attitude_noise": NUMBER, "rate_noise": NUMBER,
-                "acceleration_noise": NUMBER, "rate": NUMBER, "estimator": STRING},
-    "communication": {"delay": NUMBER, "loss": NUMBER, "burst": INTEGER, "range": NUMBER},
-    "faults": [{"agent": INTEGER, "time": NUMBER, "kind": STRING}],
-    "control": {"sample_time": NUMBER, "prediction_horizon": INTEGER, "control_horizon": INTEGER,
-                "move_suppression": "lambda", "setpoint_filter": NUMBER, "barrier_weight": NUMBER,
-                "torque_limit": NUMBER, "thrust_limit": NUMBER, "solver": STRING,
-                "coupled_solver": STRING,
-                "input_constraint": STRING, "consensus": STRING, "engine": STRING, "tilt_limit": NUMBER,
-                "move_suppression_form": STRING, "step_response": STRING, "rate_bounds": STRING,
-                "setpoint_start": STRING, "correction": STRING, "initial_input": STRING},
-    "formation": {"shape": STRING, "radius": NUMBER, "altitude": NUMBER, "altitude_step": NUMBER,
-                  "offsets": "pairs", "goals": "points", "lead": NUMBER},
-    "topology": {"adjacency": "matrix"},
-    "avoidance": {"method": STRING, "case": INTEGER, "params": "table", "safety_radius": NUMBER,
-                  "distance": NUMBER, "directions": "strings", "evasion": "integers", "rule": STRING,
-                  "evasion_floor": NUMBER, "ground_row": "boolean", "neighbours": STRING, "sensing_range": NUMBER,
-                  "bound": STRING, "rows": STRING},
-    "agents": [{"start": "vector4"}],
-    "obstacles": [{"center": "vector3", "radius": NUMBER, "velocity": "vector3"}],
-}
-REQUIRED = ("name", "duration", "topology", "agents")
-REQUIRED_IN = {"topology": ("adjacency",)}  # required keys of tables
-OPTIONAL_IN_ITEMS = {"obstacles": ("velocity",)}  # keys of array-of-tables items that may be left out
-
 # Upper bounds that keep a run within about 1.5 GB of memory (measured: docs/cli.md).
 MAX_AGENTS = 512
-MAX_PREDICTION_HORIZON = 2000  # n_p [steps]: 100 s of prediction at delta = 0.05 s
-MAX_CONTROL_HORIZON = 50  # n_u [moves]
 MAX_CONTROLLER_SIZE = 4_000_000  # agents x n_p x n_u: the controllers' matrices (about 270 bytes each)
 MAX_AGENT_PERIODS = 2_000_000  # agents x control periods: the time series (about 0.8 kB each)
 MIN_TIMESTEP = 1e-5  # [s] physics step
 MAX_SUBSTEPS = 10_000  # physics steps per control period
-MAX_SAMPLE_TIME = 1.0  # [s] control period delta (the thesis: 0.05 s)
 MAX_NAME_LENGTH = 100  # characters of `name`, a folder name
-#: the keys within the arena bound MAX_MAGNITUDE (`mjdmc.bounds`; a number or lists of numbers, `agents.start`
-#: each agent's) and their units
-MAGNITUDES = {"start_jitter": "m", "physics.wind": "m/s", "physics.gust": "m/s", "sensing.position_noise": "m",
-              "sensing.velocity_noise": "m/s", "sensing.attitude_noise": "rad", "sensing.rate_noise": "rad/s",
-              "sensing.acceleration_noise": "m/s^2", "communication.range": "m", "formation.radius": "m",
-              "formation.altitude": "m", "formation.altitude_step": "m", "formation.offsets": "m",
-              "formation.goals": "m", "formation.lead": "m", "avoidance.safety_radius": "m",
-              "avoidance.distance": "m", "avoidance.evasion_floor": "m", "avoidance.sensing_range": "m",
-              "agents.start": "m, psi in rad", "obstacles.center": "m", "obstacles.radius": "m"}
 
 
 @dataclass(frozen=True)
@@ -203,6 +79,8 @@ class Scenario:
         starts: (x, y, z, psi) per agent [m, m, m, rad].
         adjacency: N x N, a_ij = 1 when i receives from j.
         controller: the registered team controller that flies it (`mjdmc.control.protocol`).
+        controller_params: the controller's parameters, validated: its registered defaults overridden
+            by the scenario's `controller_params` ({} for a controller without any).
         duration: simulated time [s]; timestep: physics step [s].
         seed: seeds the start jitter; recorded in the outputs.
         start_jitter: standard deviation [m] of a random x-y offset added to
@@ -221,25 +99,42 @@ class Scenario:
             other setting is the scenario's own or the schema's default.
     """
 
-    name: str
-    starts: tuple
-    adjacency: tuple
-    controller: str = "dmc"
-    formation: FormationConfig = FormationConfig()
-    control: DmcConfig = field(default_factory=DmcConfig)
-    avoidance: AvoidanceConfig = AvoidanceConfig()
-    obstacles: tuple[Obstacle, ...] = ()
-    duration: float = 200.0
-    timestep: float = 0.002
-    seed: int = 0
-    start_jitter: float = 0.0
-    description: str = ""
-    plant: str = "mujoco"
-    sensing: SensingConfig | None = None
-    communication: CommunicationConfig = CommunicationConfig()
-    faults: tuple[Fault, ...] = ()
-    aero: AeroConfig = AeroConfig()
-    mixer: str = "clip"
+    name: str = setting(kind=STRING, doc="the scenario's name: the default output folder out/<name>", required=True,
+                        rule=f"a plain file name of 1 to {MAX_NAME_LENGTH} characters")
+    starts: tuple = setting(kind=VECTOR4, doc="each agent's start (x, y, z, psi) [[agents]]", unit="m, psi in rad",
+                            key="agents.start", item=True, required=True, magnitude=True,
+                            rule=f"1 to {MAX_AGENTS} agents; above the ground, apart, outside the obstacles")
+    adjacency: tuple = setting(kind=MATRIX, doc="the communication graph: a_ij = 1 when agent i receives from j",
+                               key="topology.adjacency", required=True,
+                               rule="N x N of 0/1, no self edges, a directed spanning tree")
+    controller: str = setting("dmc", STRING, "the registered team controller (mjdmc list)",
+                              rule="a registered controller")
+    controller_params: dict[str, Any] = setting(kind=TABLE, doc="the controller's own parameters (docs/extending.md)",
+                                                rule="the controller's keys only; no NaN or infinity",
+                                                default_factory=dict, key=PARAMS_KEY)
+    formation: FormationConfig = table("formation", FormationConfig, FormationConfig())
+    control: DmcConfig = table("control", DmcConfig, default_factory=DmcConfig)
+    avoidance: AvoidanceConfig = table("avoidance", AvoidanceConfig, AvoidanceConfig())
+    obstacles: tuple[Obstacle, ...] = table("obstacles", Obstacle, (), array=True)
+    duration: float = setting(200.0, NUMBER, "simulated time", unit="s", range="(0, inf)", required=True,
+                              rule=f"a whole number of control periods; agents x duration / sample_time <= "
+                                   f"{MAX_AGENT_PERIODS}")
+    timestep: float = setting(0.002, NUMBER, "the physics step", unit="s", key="physics.timestep",
+                              rule=f"a divisor of control.sample_time, >= {MIN_TIMESTEP:g} s, at most {MAX_SUBSTEPS} "
+                                   f"steps per control period")
+    seed: int = setting(0, INTEGER, "seeds every random draw: start jitter, sensor noise, losses, gusts",
+                        range="[0, inf)")
+    start_jitter: float = setting(0.0, NUMBER, "std. dev. of a random x-y offset of every start (0: none)", unit="m",
+                                  range="[0, inf)", magnitude=True)
+    description: str = setting("", STRING, "what the scenario is (mjdmc list)")
+    plant: str = setting("mujoco", STRING, "what flies: MuJoCo, or the thesis' linear or nonlinear model",
+                         rule="a plant of mjdmc list")
+    sensing: SensingConfig | None = table("sensing", SensingConfig, None)
+    communication: CommunicationConfig = table("communication", CommunicationConfig, CommunicationConfig())
+    faults: tuple[Fault, ...] = table("faults", Fault, (), array=True)
+    aero: AeroConfig = table("physics", AeroConfig, AeroConfig())
+    mixer: str = setting("clip", STRING, "rotor forces out of [0, f_max]: each clipped, or the torques kept (ours)",
+                         key="physics.mixer", choices=MIXERS)
     method_defaults: dict[str, Any] = field(default_factory=dict)
 
     def flown_starts(self) -> tuple:
@@ -248,6 +143,63 @@ class Scenario:
             return self.starts
         offsets = np.random.default_rng(self.seed).normal(0.0, self.start_jitter, (len(self.starts), 2))
         return tuple((x + dx, y + dy, z, psi) for (x, y, z, psi), (dx, dy) in zip(self.starts, offsets))
+
+
+#: `avoidance.case`, the one key that is no configuration's field: an alias replaced by avoidance.method
+CASE_ALIAS = Key("avoidance.case", Setting(INTEGER, "an alias: 0 .. 4 is method = \"none\", \"case1\" .. \"case4\"",
+                                           choices=None, rule="0 .. 4, agreeing with avoidance.method"),
+                 None, "avoidance", False)
+
+
+def _keys() -> list[Key]:
+    """The declared keys: the top-level ones, then table by table in the order `Scenario` holds them."""
+    keys = declared_keys(Scenario)
+    at = next(i for i, key in enumerate(keys) if key.name == "avoidance.method") + 1
+    keys = keys[:at] + [CASE_ALIAS] + keys[at:]
+    tables = list(dict.fromkeys(key.table for key in keys))
+    return sorted(keys, key=lambda key: (bool(key.table), tables.index(key.table)))
+
+
+#: every key of a scenario file, in the order of docs/cli.md
+KEYS: list[Key] = _keys()
+
+
+def _schema(keys: list[Key]) -> dict[str, Any]:
+    """{key: kind}, {table: {key: kind}} and {array: [{key: kind}]} of the keys."""
+    schema: dict[str, Any] = {}
+    for key in keys:
+        if not key.table:
+            schema[key.name] = key.setting.kind
+        else:
+            name = key.name.rsplit(".", 1)[1]
+            inner = schema.setdefault(key.table, [{}] if key.array else {})
+            (inner[0] if key.array else inner)[name] = key.setting.kind
+    return schema
+
+
+SCHEMA: dict[str, Any] = _schema(KEYS)
+#: the required keys of a table or of each item of an array of tables
+REQUIRED_IN: dict[str, tuple[str, ...]] = {
+    t: tuple(k.name.rsplit(".", 1)[1] for k in KEYS if k.table == t and k.setting.required)
+    for t in dict.fromkeys(k.table for k in KEYS if k.table and k.setting.required)}
+#: the required top-level keys: the scalars, then the tables holding a key that `Scenario` itself requires
+def _own(key: Key) -> bool:
+    """Whether `Scenario` declares the key itself (not through a table it holds)."""
+    return any(key.field is f for f in dataclasses.fields(Scenario))
+
+
+REQUIRED = (tuple(k.name for k in KEYS if not k.table and k.setting.required)
+            + tuple(dict.fromkeys(k.table for k in KEYS if k.table and k.setting.required and _own(k))))
+#: the keys within the arena bound MAX_MAGNITUDE (`mjdmc.bounds`; a number or lists of numbers, `agents.start`
+#: each agent's) and their units
+MAGNITUDES = {k.name: k.setting.unit for k in KEYS if k.setting.magnitude}
+#: the keys `Scenario` declares itself, checked and converted by `scenario_from_tree` (not those of each agent)
+_OWN = tuple(k for k in KEYS if _own(k) and not k.setting.item)
+
+
+def keys_markdown() -> str:
+    """The table of every scenario key in docs/cli.md ("Scenario keys")."""
+    return markdown_rows(KEYS)
 
 
 def _is_number(v) -> bool:
@@ -348,8 +300,8 @@ def validate_tree(tree: dict) -> None:
             if not isinstance(value, list) or not all(isinstance(v, dict) for v in value):
                 raise ConfigError(f"{key}: expected an array of tables [[{key}]], got {_show(value)}")
             for i, item in enumerate(value, start=1):
-                for required in spec[0]:
-                    if required not in item and required not in OPTIONAL_IN_ITEMS.get(key, ()):
+                for required in REQUIRED_IN.get(key, ()):
+                    if required not in item:
                         raise ConfigError(f"{key}.{i}.{required}: missing (required)")
                 for sub, v in item.items():
                     if sub not in spec[0]:
@@ -498,24 +450,14 @@ def _check_agents(n: int) -> None:
                           f"memory), got {n}")
 
 
-def _check_control(ctl: dict, n_agents: int) -> None:
-    """Horizons within memory, per-axis move suppression >= 1 (named by axis)."""
-    for key, most in (("prediction_horizon", MAX_PREDICTION_HORIZON), ("control_horizon", MAX_CONTROL_HORIZON)):
-        if key in ctl and not 1 <= ctl[key] <= most:
-            raise ConfigError(f"control.{key}: expected an integer in [1, {most}] (the limit keeps the dynamic "
-                              f"matrices in memory), got {_show(ctl[key])}")
-    n_p = ctl.get("prediction_horizon", DmcConfig.prediction_horizon)
-    n_u = ctl.get("control_horizon", DmcConfig.control_horizon)
+def _check_controller_size(control: DmcConfig, n_agents: int) -> None:
+    """The controllers' matrices within memory: agents x n_p x n_u <= MAX_CONTROLLER_SIZE."""
+    n_p, n_u = control.prediction_horizon, control.control_horizon
     if n_agents * n_p * n_u > MAX_CONTROLLER_SIZE:
         raise ConfigError(f"control.prediction_horizon: expected agents x n_p x n_u <= {MAX_CONTROLLER_SIZE} (the "
                           f"controllers' matrices in memory), got {n_agents} x {n_p} x {n_u} = "
                           f"{n_agents * n_p * n_u}; shorten control.prediction_horizon or control.control_horizon, "
                           f"or fly fewer agents")
-    lam = ctl.get("move_suppression", 1.001)
-    for key, value in (lam.items() if isinstance(lam, dict) else [(None, lam)]):
-        if not value >= 1:
-            where = "control.move_suppression" + (f".{key}" if key else "")
-            raise ConfigError(f"{where}: expected a number >= 1 (the thesis uses 1.001), got {value}")
 
 
 def max_duration(n_agents: int, sample_time: float) -> float:
@@ -526,8 +468,6 @@ def max_duration(n_agents: int, sample_time: float) -> float:
 
 def _check_timing(duration: float, timestep: float, sample_time: float, n_agents: int) -> None:
     """A whole number of physics steps per control period and of control periods per run, within memory."""
-    if not sample_time <= MAX_SAMPLE_TIME:
-        raise ConfigError(f"control.sample_time: expected at most {MAX_SAMPLE_TIME} s, got {sample_time}")
     substeps = whole_periods(sample_time, timestep) if MIN_TIMESTEP <= timestep <= sample_time else None
     if not substeps or substeps > MAX_SUBSTEPS:
         raise ConfigError(f"physics.timestep: expected a divisor of control.sample_time = {sample_time} s (a "
@@ -545,6 +485,14 @@ def _check_timing(duration: float, timestep: float, sample_time: float, n_agents
                           f"{sample_time} s), got {duration} ({duration / sample_time:.4g} periods)")
 
 
+def _lookup(tree: dict, key: str) -> Any:
+    """The value of the dotted `key` in the tree (None where it gives none)."""
+    node: Any = tree
+    for part in key.split("."):
+        node = node.get(part) if isinstance(node, dict) else None
+    return node
+
+
 def scenario_from_tree(tree: dict) -> Scenario:
     """Build a validated `Scenario` from a parsed TOML tree."""
     if not isinstance(tree, dict):
@@ -560,76 +508,46 @@ def scenario_from_tree(tree: dict) -> Scenario:
         apply_override(tree, key.split("."), value)
     if method_defaults:
         validate_tree(tree)
-    starts = tuple(tuple(float(v) for v in a["start"]) for a in tree["agents"])
+    starts = tuple(convert(VECTOR4, a["start"]) for a in tree["agents"])
     n = len(starts)
     _check_agents(n)
-    if not tree["duration"] > 0:
-        raise ConfigError(f"duration: expected a positive number of seconds, got {tree['duration']}")
-    seed = tree.get("seed", 0)
-    if seed < 0:
-        raise ConfigError(f"seed: expected an integer >= 0, got {seed}")
-    ctl = dict(tree.get("control", {}))
-    _check_control(ctl, n)
-    adjacency = tree["topology"]["adjacency"]
-    validate_adjacency(adjacency, n)
-    limits = ControlLimits(torque=float(ctl.pop("torque_limit", 12.0)), thrust=float(ctl.pop("thrust_limit", 20.0)))
-    control = DmcConfig(limits=limits, **ctl)
-    timestep = float(tree.get("physics", {}).get("timestep", 0.002))
-    mixer = check_mixer(tree.get("physics", {}).get("mixer", "clip"))
-    _check_timing(float(tree["duration"]), timestep, control.sample_time, n)
-    form = dict(tree.get("formation", {}))
-    for key in ("offsets", "goals"):
-        if key in form:
-            form[key] = tuple(tuple(p) for p in form[key])
-    formation = FormationConfig(**form)
+    own = {}  # the Scenario's own keys the tree gives, checked against their ranges and choices
+    for key in _OWN:
+        value = _lookup(tree, key.name)
+        if value is not None:
+            key.setting.check(key.name, value)
+            own[key.field.name] = convert(key.setting.kind, value)
+    control = from_table(DmcConfig, tree.get("control", {}))
+    _check_controller_size(control, n)
+    validate_adjacency(tree["topology"]["adjacency"], n)
+    scenario = Scenario(starts=starts, control=control, method_defaults=method_defaults, **own)
+    _check_timing(scenario.duration, scenario.timestep, control.sample_time, n)
+    formation = from_table(FormationConfig, tree.get("formation", {}))
     formation.slot_offsets(n)  # validates shape, radius and offsets against n
     altitudes(n, formation.altitude, formation.altitude_step)
-    av = dict(tree.get("avoidance", {}))
-    for key in ("directions", "evasion"):
-        if key in av:
-            av[key] = tuple(av[key])
-    avoidance = AvoidanceConfig(**av)
+    avoidance = from_table(AvoidanceConfig, tree.get("avoidance", {}))
     avoidance.validate(n)
-    jitter = float(tree.get("start_jitter", 0.0))
-    if jitter < 0:
-        raise ConfigError(f"start_jitter: expected a number >= 0 [m], got {jitter}")
-    plant = tree.get("plant", "mujoco")
-    if plant not in PLANTS:
-        raise ConfigError(f"plant: expected one of {PLANTS}, got {plant!r}")
-    sensing, communication, faults, aero = _realism(tree, n, control.sample_time, plant)
-    obstacles = tuple(Obstacle(tuple(float(v) for v in o["center"]), float(o["radius"]),
-                               tuple(float(v) for v in o.get("velocity", (0.0, 0.0, 0.0))))
-                      for o in tree.get("obstacles", []))
-    controller = tree.get("controller", "dmc")
-    controller_factory(controller)  # validates the name
-    return Scenario(name=tree["name"], starts=starts, adjacency=tuple(map(tuple, adjacency)), controller=controller,
-                    formation=formation, control=control, avoidance=avoidance, obstacles=obstacles,
-                    duration=float(tree["duration"]), timestep=timestep,
-                    seed=int(seed), start_jitter=jitter, description=tree.get("description", ""), plant=plant,
-                    sensing=sensing, communication=communication, faults=faults, aero=aero, mixer=mixer,
-                    method_defaults=method_defaults)
+    if scenario.plant not in PLANTS:
+        raise ConfigError(f"plant: expected one of {PLANTS}, got {scenario.plant!r}")
+    sensing, communication, faults, aero = _realism(tree, n, control.sample_time, scenario.plant)
+    obstacles = tuple(from_table(Obstacle, o) for o in tree.get("obstacles", []))
+    params = controller_spec(scenario.controller).params(tree.get(PARAMS_KEY, {}), n)
+    return dataclasses.replace(scenario, formation=formation, avoidance=avoidance, obstacles=obstacles,
+                               sensing=sensing, communication=communication, faults=faults, aero=aero,
+                               controller_params=params)
 
 
 def _realism(tree: dict, n_agents: int, sample_time: float,
              plant: str) -> tuple[SensingConfig | None, CommunicationConfig, tuple[Fault, ...], AeroConfig]:
     """`[sensing]`, `[communication]`, `[[faults]]` and the air of `[physics]`, validated (types are
     checked by the schema; ranges here, naming the dotted key)."""
-    physics = tree.get("physics", {})
-    aero = AeroConfig(wind=tuple(float(v) for v in physics.get("wind", (0.0, 0.0, 0.0))),
-                      gust=float(physics.get("gust", 0.0)), gust_time=float(physics.get("gust_time", 1.0)),
-                      drag=physics.get("drag", False), ground_effect=physics.get("ground_effect", False),
-                      downwash=physics.get("downwash", False))
+    aero = from_table(AeroConfig, tree.get("physics", {}))
     aero.validate(plant)
-    sensing = None
-    if "sensing" in tree:
-        table = dict(tree["sensing"])
-        sensing = SensingConfig(**{k: (v if k == "estimator" else float(v)) for k, v in table.items()})
+    sensing = from_table(SensingConfig, tree["sensing"]) if "sensing" in tree else None
+    if sensing is not None:
         sensing.validate(sample_time)
-    table = dict(tree.get("communication", {}))
-    communication = CommunicationConfig(delay=float(table.get("delay", 0.0)), loss=float(table.get("loss", 0.0)),
-                                        burst=table.get("burst", 1),
-                                        range=float(table["range"]) if "range" in table else None)
+    communication = from_table(CommunicationConfig, tree.get("communication", {}))
     communication.validate(sample_time)
-    faults = tuple(Fault(agent=f["agent"], time=float(f["time"]), kind=f["kind"]) for f in tree.get("faults", []))
+    faults = tuple(from_table(Fault, f) for f in tree.get("faults", []))
     validate_faults(faults, n_agents, plant)
     return sensing, communication, faults, aero

@@ -216,8 +216,8 @@ def test_bad_avoidance_configuration(config, message):
     (case(2, distance=5.0), r"^avoidance.directions: expected one direction per agent \(2\), got none$"),
     (case(2, distance=5.0, directions=("x", "y", "z")), r"per agent \(2\), got 3$"),
     (case(3, distance=5.0, evasion=(1, -1), evasion_floor=-1.0),
-     r"^avoidance.evasion_floor: expected a number >= 0, got -1.0$"),
-    (case(1, distance=5.0, evasion_floor=float("nan")), r"^avoidance.evasion_floor: expected a number >= 0"),
+     r"^avoidance.evasion_floor: expected a number of metres >= 0, got -1.0$"),
+    (case(1, distance=5.0, evasion_floor=float("nan")), r"^avoidance.evasion_floor: expected a number of metres >= 0"),
 ])
 def test_missing_or_short_rule_parameters_are_one_line_naming_the_key(config, message):
     with pytest.raises(ConfigError, match=message):

@@ -376,7 +376,7 @@ def test_an_ignored_signal_stays_ignored_in_a_deferred_block():
     (["--seed", "-1"], "seed: expected an integer >= 0"),
     (["--set", "physics.timestep=1e-300"], "physics.timestep: expected a divisor of control.sample_time"),
     (["--set", "physics.timestep=0.003"], "physics.timestep: expected a divisor of control.sample_time"),
-    (["--set", "control.sample_time=1e308"], "control.sample_time: expected at most 1.0 s"),
+    (["--set", "control.sample_time=1e308"], "control.sample_time: expected a number of seconds in (0, 1]"),
     (["--connect", "rerun+http://[::1"], "--connect: expected a Rerun URL"),
     (["--connect", "rerun+http://127.0.0.1:99999/proxy"], "--connect: expected a Rerun URL"),
     (["--connect", "rerun+http://127.0.0.1:0/proxy"], "--connect: expected a port in 1..65535"),

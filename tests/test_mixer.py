@@ -177,7 +177,7 @@ def test_the_attitude_first_mixer_scales_torques_that_cannot_fit_keeping_their_d
 def test_the_mixer_mode_is_checked(quad):
     from mjdmc.errors import ConfigError
 
-    with pytest.raises(ConfigError, match=r"^physics.mixer: expected one of \('clip', 'attitude'\), got 'tilt'$"):
+    with pytest.raises(ConfigError, match=r"^physics.mixer: expected one of \['clip', 'attitude'\], got 'tilt'$"):
         Mixer(quad, "tilt")
 
 
@@ -210,7 +210,7 @@ def test_the_scenario_key_reaches_the_plant_and_bad_values_are_refused():
         assert scenario.mixer == "attitude"
         assert simulate(scenario).simulation.actuation.mixer.mode == "attitude"
     assert load_scenario("thesis/case2").mixer == "clip"
-    with pytest.raises(ConfigError, match=r"^physics.mixer: expected one of \('clip', 'attitude'\), got 'x'$"):
+    with pytest.raises(ConfigError, match=r"^physics.mixer: expected one of \['clip', 'attitude'\], got 'x'$"):
         load_scenario("thesis/case2", ['physics.mixer="x"'])
     with pytest.raises(ConfigError, match=r"^physics.mixer: expected a string"):
         load_scenario("thesis/case2", ["physics.mixer=1"])

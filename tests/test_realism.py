@@ -80,9 +80,9 @@ def hold(feedback, targets):
 # -- validation ---------------------------------------------------------------------------------------------------
 
 @pytest.mark.parametrize("override, message", [
-    ("sensing.position_noise=-0.1", "sensing.position_noise: expected a number >= 0 [m], got -0.1"),
+    ("sensing.position_noise=-0.1", "sensing.position_noise: expected a number of metres >= 0, got -0.1"),
     ("sensing.velocity_noise=-1", "sensing.velocity_noise: expected a number >= 0 [m/s]"),
-    ("sensing.attitude_noise=-1", "sensing.attitude_noise: expected a number >= 0 [rad]"),
+    ("sensing.attitude_noise=-1", "sensing.attitude_noise: expected a number of radians >= 0"),
     ("sensing.rate_noise=-1", "sensing.rate_noise: expected a number >= 0 [rad/s]"),
     ("sensing.acceleration_noise=-1", "sensing.acceleration_noise: expected a number >= 0"),
     ("sensing.position_noise=loud", "sensing.position_noise: expected a number, got 'loud'"),
@@ -93,8 +93,8 @@ def hold(feedback, targets):
     ("sensing.lag=1", "sensing.lag: unknown key"),
     ("communication.delay=-0.1", "communication.delay: expected a number of seconds >= 0"),
     ("communication.delay=0.07", "communication.delay: expected a whole number of control periods"),
-    ("communication.loss=1.5", "communication.loss: expected a probability in [0, 1], got 1.5"),
-    ("communication.loss=-0.1", "communication.loss: expected a probability"),
+    ("communication.loss=1.5", "communication.loss: expected a number in [0, 1], got 1.5"),
+    ("communication.loss=-0.1", "communication.loss: expected a number in [0, 1]"),
     ("communication.burst=0", "communication.burst: expected an integer >= 1"),
     ("communication.burst=1.5", "communication.burst: expected an integer, got 1.5"),
     ("communication.range=0", "communication.range: expected a positive number of metres, got 0"),

@@ -124,7 +124,7 @@ def test_run_writes_metrics_timeseries_and_resolved_scenario(tmp_path):
 
 def test_unknown_engine_is_rejected(capsys):
     assert main(["run", str(THESIS / "case2.toml"), "--set", "control.engine=fast", "--duration", "0.1", "--quiet"]) == 2
-    assert "control.engine: expected one of ('batched', 'per_agent'), got 'fast'" in capsys.readouterr().err
+    assert "control.engine: expected one of ['batched', 'per_agent'], got 'fast'" in capsys.readouterr().err
 
 
 def test_start_jitter_is_seeded_and_validated(capsys):
@@ -137,4 +137,4 @@ def test_start_jitter_is_seeded_and_validated(capsys):
     offsets = [(p[0] - q[0], p[1] - q[1], p[2] - q[2], p[3] - q[3]) for p, q in zip(a, base.starts)]
     assert all(abs(dx) < 0.005 and abs(dy) < 0.005 and dz == 0 and dpsi == 0 for dx, dy, dz, dpsi in offsets)
     assert main(["run", str(THESIS / "case2.toml"), "--set", "start_jitter=-0.1", "--quiet"]) == 2
-    assert "start_jitter: expected a number >= 0 [m], got -0.1" in capsys.readouterr().err
+    assert "start_jitter: expected a number of metres >= 0, got -0.1" in capsys.readouterr().err

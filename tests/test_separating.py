@@ -336,7 +336,7 @@ def test_bad_parameters_name_the_key(params, message):
 
 
 @pytest.mark.parametrize("override, message", [
-    ("avoidance.neighbours=all", r"avoidance.neighbours: expected one of \('graph', 'range'\)"),
+    ("avoidance.neighbours=all", r"avoidance.neighbours: expected one of \['graph', 'range'\]"),
     ("avoidance.sensing_range=1.0", r"avoidance.sensing_range: expected a number of metres > 2 r_s"),
     ("control.tilt_limit=2.0", r"control.tilt_limit: expected a number of radians in \(0, pi/2\)"),
     ("formation.shape=goals", r"formation.goals: expected 4 points \[x, y, z\]"),

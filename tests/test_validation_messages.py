@@ -35,7 +35,7 @@ def test_the_evasion_floor_accepts_every_height_from_the_ground_up(floor, ok):
     if ok:
         config.validate(4)
     else:
-        with pytest.raises(ConfigError, match=r"^avoidance.evasion_floor: expected a number >= 0, got -0.1$"):
+        with pytest.raises(ConfigError, match=r"^avoidance.evasion_floor: expected a number of metres >= 0, got -0.1$"):
             config.validate(4)
 
 

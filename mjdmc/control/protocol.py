@@ -8,19 +8,23 @@ desired positions, solver counters); the run, its metrics and the Rerun
 recording read only this, never a controller's internals, so a controller
 that is not ours flies with the same outputs (fields it cannot fill are
 None).  Controllers are registered by name (`register_controller`) and
-chosen with the scenario key `controller` (default "dmc").
+chosen with the scenario key `controller` (default "dmc"); a controller's own
+parameters are the scenario's `controller_params` table, checked by the
+validator it registers and given to its factory as `scenario.controller_params`.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import copy
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
-from mjdmc.registry import Registry
+from mjdmc.errors import ConfigError
 from mjdmc.plant.state import AgentStates
+from mjdmc.registry import Registry
 
 COUNTERS = ("constrained", "softened", "inexact", "qp_calls", "newton_iterations", "deadlocks")
 
@@ -61,18 +65,62 @@ def telemetry_of(controller: TeamController) -> StepTelemetry:
 
 #: factory(scenario: mjdmc.scenario.Scenario, scene: mjdmc.plant.scene.Scene) -> TeamController
 ControllerFactory = Callable[[Any, Any], TeamController]
-_CONTROLLERS: Registry[ControllerFactory] = Registry("controller", "controller")
+#: validate(params: dict, n_agents: int) raises ConfigError (naming `controller_params.<key>`) for parameters
+#: the controller cannot fly; `params` holds its defaults overridden by the scenario's
+ControllerValidator = Callable[[dict, int], None]
+#: the scenario key of a controller's parameters
+PARAMS_KEY = "controller_params"
 
 
-def register_controller(name: str, factory: ControllerFactory | None = None, *, replace: bool = False):
-    """Register `factory(scenario, scene) -> TeamController` as controller `name` (usable as a decorator)."""
-    register = _CONTROLLERS.decorator(name, lambda f: f, replace)
+@dataclass(frozen=True)
+class ControllerSpec:
+    """A registered controller: its name, factory, the check of its parameters and their defaults."""
+
+    name: str
+    factory: ControllerFactory
+    validate: ControllerValidator | None = None
+    defaults: Mapping[str, Any] | None = None
+
+    def params(self, given: Mapping[str, Any], n_agents: int) -> dict[str, Any]:
+        """The parameters the controller flies with: its `defaults` overridden by `given` (the scenario's
+        `controller_params`), validated.  A key that is not among the defaults is unknown (with defaults);
+        a controller registered with neither defaults nor a validator takes none."""
+        if self.defaults is None and self.validate is None and given:
+            raise ConfigError(f"{PARAMS_KEY}.{sorted(map(str, given))[0]}: unknown key (controller = {self.name!r} "
+                              f"has no parameters)")
+        if self.defaults is not None:
+            unknown = sorted(set(map(str, given)) - set(self.defaults))
+            if unknown:
+                raise ConfigError(f"{PARAMS_KEY}.{unknown[0]}: unknown key (controller = {self.name!r} takes "
+                                  f"{sorted(self.defaults)})")
+        params = copy.deepcopy({**(self.defaults or {}), **given})
+        if self.validate is not None:
+            self.validate(params, n_agents)
+        return params
+
+
+_CONTROLLERS: Registry[ControllerSpec] = Registry("controller", "controller")
+
+
+def register_controller(name: str, factory: ControllerFactory | None = None, *,
+                        validate: ControllerValidator | None = None, defaults: Mapping[str, Any] | None = None,
+                        replace: bool = False):
+    """Register `factory(scenario, scene) -> TeamController` as controller `name` (usable as a decorator).
+    Its parameters are the scenario's `controller_params` table: `defaults` {key: value} (the keys it
+    takes, and their values where the scenario gives none), `validate(params, n_agents)` raises
+    `ConfigError` for values it cannot fly; the factory reads them as `scenario.controller_params`."""
+    register = _CONTROLLERS.decorator(name, lambda f: ControllerSpec(name, f, validate, defaults), replace)
     return register if factory is None else register(factory)
 
 
-def controller_factory(name: str) -> ControllerFactory:
+def controller_spec(name: str) -> ControllerSpec:
     """The registered controller `name` (ConfigError naming `controller` if there is none)."""
     return _CONTROLLERS.get(name)
+
+
+def controller_factory(name: str) -> ControllerFactory:
+    """The factory of the registered controller `name` (ConfigError naming `controller` if there is none)."""
+    return _CONTROLLERS.get(name).factory
 
 
 def controller_names() -> list[str]:

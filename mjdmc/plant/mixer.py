@@ -54,7 +54,7 @@ MIXERS = ("clip", "attitude")
 def check_mixer(mode) -> str:
     """`mode` if it is one of MIXERS, else a one-line ConfigError naming `physics.mixer`."""
     if mode not in MIXERS:
-        raise ConfigError(f"physics.mixer: expected one of {MIXERS}, got {mode!r}")
+        raise ConfigError(f"physics.mixer: expected one of {list(MIXERS)}, got {mode!r}")
     return mode
 
 

@@ -28,6 +28,7 @@ from mjdmc.errors import ConfigError, SimulationError  # noqa: E402
 from mjdmc.lazy import lazy_module  # noqa: E402
 from mjdmc.plant.quad import DEFAULT_QUAD_XML, ROTOR_NAMES, QuadParams, params_from_model  # noqa: E402
 from mjdmc.plant.rotors import joint_transmission  # noqa: E402
+from mjdmc.settings import NUMBER, VECTOR3, setting  # noqa: E402
 
 mujoco = lazy_module("mujoco")
 mjcf = lazy_module("dm_control.mjcf")
@@ -40,9 +41,12 @@ class Obstacle:
     """A sphere obstacle: its centre at t = 0 [m], radius [m] and constant velocity [m/s] (zero: static);
     at time t its centre is center + velocity t."""
 
-    center: tuple[float, float, float]
-    radius: float
-    velocity: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    center: tuple[float, float, float] = setting(kind=VECTOR3, doc="the sphere's centre at t = 0", unit="m",
+                                                 magnitude=True, required=True)
+    radius: float = setting(kind=NUMBER, doc="the sphere's radius", unit="m", magnitude=True, required=True,
+                            rule="positive; no start inside the sphere")
+    velocity: tuple[float, float, float] = setting((0.0, 0.0, 0.0), VECTOR3, "its constant velocity (0: static)",
+                                                   unit="m/s")
 
     @property
     def moving(self) -> bool:

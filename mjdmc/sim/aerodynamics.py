@@ -65,6 +65,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from mjdmc.errors import ConfigError
+from mjdmc.settings import BOOLEAN, NUMBER, VECTOR3, check_fields, setting
 from mjdmc.plant.scene import Scene
 from mjdmc.lazy import lazy_module
 
@@ -92,12 +93,14 @@ class AeroConfig:
     """The air of `[physics]` (module docstring): wind [m/s] (3,), gust [m/s], gust_time [s], and
     the rotor drag, ground effect and downwash switches."""
 
-    wind: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    gust: float = 0.0
-    gust_time: float = 1.0
-    drag: bool = False
-    ground_effect: bool = False
-    downwash: bool = False
+    wind: tuple[float, float, float] = setting((0.0, 0.0, 0.0), VECTOR3, "a steady wind (MuJoCo only)", unit="m/s",
+                                               magnitude=True)
+    gust: float = setting(0.0, NUMBER, "std. dev. of seeded gusts on the wind (MuJoCo only)", unit="m/s",
+                          range="[0, inf)", magnitude=True)
+    gust_time: float = setting(1.0, NUMBER, "the gusts' correlation time", unit="s", range="(0, inf)")
+    drag: bool = setting(False, BOOLEAN, "linear rotor drag (MuJoCo only)")
+    ground_effect: bool = setting(False, BOOLEAN, "the rotors' ground effect (MuJoCo only)")
+    downwash: bool = setting(False, BOOLEAN, "the downwash of the quads above (MuJoCo only)")
 
     @property
     def air(self) -> bool:
@@ -112,10 +115,7 @@ class AeroConfig:
         """One-line `ConfigError` naming `physics.<key>`."""
         if len(self.wind) != 3 or not all(np.isfinite(self.wind)):
             raise ConfigError(f"physics.wind: expected [vx, vy, vz] in m/s, got {list(self.wind)}")
-        if not (np.isfinite(self.gust) and self.gust >= 0):
-            raise ConfigError(f"physics.gust: expected a number >= 0 [m/s], got {self.gust}")
-        if not (np.isfinite(self.gust_time) and self.gust_time > 0):
-            raise ConfigError(f"physics.gust_time: expected a positive number of seconds, got {self.gust_time}")
+        check_fields(self, "physics")
         if self.enabled and plant != "mujoco":
             key = next(k for k, on in (("wind", any(self.wind)), ("gust", self.gust > 0), ("drag", self.drag),
                                        ("ground_effect", self.ground_effect), ("downwash", self.downwash)) if on)

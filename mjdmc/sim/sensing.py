@@ -40,15 +40,13 @@ from mjdmc.errors import ConfigError
 from mjdmc.plant.rotors import ThrustAxes
 from mjdmc.plant.scene import Scene
 from mjdmc.plant.state import AgentStates, quat_to_euler
+from mjdmc.settings import NUMBER, STRING, check_fields, setting
 from mjdmc.sim.loop import whole_periods
 from mjdmc.lazy import lazy_module
 
 mujoco = lazy_module("mujoco")
 
 SENSING_STREAM = 1  # the second entry of the seed sequence of the sensors' noise
-NOISE_KEYS = ("position_noise", "velocity_noise", "attitude_noise", "rate_noise", "acceleration_noise")
-NOISE_UNITS = {"position_noise": "m", "velocity_noise": "m/s", "attitude_noise": "rad", "rate_noise": "rad/s",
-               "acceleration_noise": "m/s^2"}
 MUJOCO_SENSORS = ("gyro", "accelerometer", "position", "velocity", "attitude")
 
 
@@ -56,13 +54,19 @@ MUJOCO_SENSORS = ("gyro", "accelerometer", "position", "velocity", "attitude")
 class SensingConfig:
     """The scenario's `[sensing]` (module docstring); units [m], [m/s], [rad], [rad/s], [m/s^2], [Hz]."""
 
-    position_noise: float = 0.0
-    velocity_noise: float = 0.0
-    attitude_noise: float = 0.0
-    rate_noise: float = 0.0
-    acceleration_noise: float = 0.0
-    rate: float | None = None
-    estimator: str = "none"
+    position_noise: float = setting(0.0, NUMBER, "std. dev. of the position fix, per axis (white, seeded)", unit="m",
+                                    range="[0, inf)", magnitude=True)
+    velocity_noise: float = setting(0.0, NUMBER, "of the velocity reading, per axis", unit="m/s", range="[0, inf)",
+                                    magnitude=True)
+    attitude_noise: float = setting(0.0, NUMBER, "of each Euler angle of the attitude reading", unit="rad",
+                                    range="[0, inf)", magnitude=True)
+    rate_noise: float = setting(0.0, NUMBER, "of each gyro axis", unit="rad/s", range="[0, inf)", magnitude=True)
+    acceleration_noise: float = setting(0.0, NUMBER, "of each accelerometer axis", unit="m/s^2", range="[0, inf)",
+                                        magnitude=True)
+    rate: float | None = setting(None, NUMBER, "the position fix's rate (none: every control period)", unit="Hz",
+                                 rule="1 / rate a whole number of control periods")
+    estimator: str = setting("none", STRING, "what the agent makes of its readings (mjdmc.control.estimation)",
+                             choices=ESTIMATORS)
 
     @property
     def noise(self) -> NoiseLevels:
@@ -75,10 +79,7 @@ class SensingConfig:
 
     def validate(self, sample_time: float) -> None:
         """One-line `ConfigError` naming `sensing.<key>` unless this can be flown at `sample_time` [s]."""
-        for key in NOISE_KEYS:
-            value = getattr(self, key)
-            if not (np.isfinite(value) and value >= 0):
-                raise ConfigError(f"sensing.{key}: expected a number >= 0 [{NOISE_UNITS[key]}], got {value}")
+        check_fields(self, "sensing")
         if self.rate is not None:
             periods = whole_periods(1.0 / self.rate, sample_time) if np.isfinite(self.rate) and self.rate > 0 \
                 else None
@@ -86,8 +87,6 @@ class SensingConfig:
                 raise ConfigError(f"sensing.rate: expected a rate [Hz] whose period 1/rate is a whole number (>= 1) "
                                   f"of control periods (control.sample_time = {sample_time} s: "
                                   f"{1 / sample_time:g} Hz, {1 / (2 * sample_time):g} Hz, ...), got {self.rate}")
-        if self.estimator not in ESTIMATORS:
-            raise ConfigError(f"sensing.estimator: expected one of {list(ESTIMATORS)}, got {self.estimator!r}")
 
 
 @dataclass(frozen=True)

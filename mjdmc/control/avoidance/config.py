@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from mjdmc.control.avoidance.rules import avoidance_rule, check_no_params
 from mjdmc.errors import ConfigError
+from mjdmc.settings import BOOLEAN, INTEGERS, NUMBER, STRING, STRINGS, TABLE, check_fields, setting
 
 #: the thesis' cases by number: the scenario key `avoidance.case` is an alias of `avoidance.method`
 CASE_METHODS = {0: "none", 1: "case1", 2: "case2", 3: "case3", 4: "case4"}
@@ -18,6 +19,8 @@ NEIGHBOURS = ("graph", "range")
 #: horizon steps (`AvoidanceConfig.rows`); default first
 BOUNDS = ("prediction", "moves")
 ROW_STEPS = ("horizon", "conflict", "from_conflict")
+#: Cases 2 and 4: how a bound's side is chosen (`AvoidanceConfig.rule`)
+SIDE_RULES = ("shape", "side")
 
 
 @dataclass(frozen=True)
@@ -61,19 +64,31 @@ class AvoidanceConfig:
             apart, so every pair is sensed before its rows are needed.
     """
 
-    method: str = "none"
-    safety_radius: float = 0.75
-    distance: float = 7.0
-    directions: tuple[str, ...] | None = None
-    evasion: tuple[int, ...] | None = None
-    rule: str = "shape"
-    evasion_floor: float | None = None
-    ground_row: bool = False
-    params: dict[str, Any] = field(default_factory=dict)
-    neighbours: str = "graph"
-    sensing_range: float = 12.0
-    bound: str = "prediction"
-    rows: str = "horizon"
+    method: str = setting("none", STRING, "the avoidance rule: \"none\", the thesis' \"case1\" .. \"case4\", "
+                          "\"separating\" (ours) or a registered rule", rule="a registered rule")
+    safety_radius: float = setting(0.75, NUMBER, "r_s; the pair safety distance is 2 r_s", unit="m", range="(0, inf)",
+                                   magnitude=True)
+    distance: float = setting(7.0, NUMBER, "r_a, the avoidance distance", unit="m", magnitude=True,
+                              rule="> 2 r_s where a rule is on")
+    directions: tuple[str, ...] | None = setting(None, STRINGS, "Case 2: the direction of each agent's bounds",
+                                                 rule="one of \"x\", \"y\", \"z\" per agent (Case 2)")
+    evasion: tuple[int, ...] | None = setting(None, INTEGERS, "Case 3: up (+1) or down (-1) per agent",
+                                              rule="one of +1 / -1 per agent (Case 3)")
+    rule: str = setting("shape", STRING, "Cases 2 and 4: a bound's side against the predicted motion (Table 5.1) "
+                        "or against the other body (ours)", choices=SIDE_RULES)
+    evasion_floor: float | None = setting(None, NUMBER, "Cases 1 and 3 (ours): z_max never below this altitude",
+                                          unit="m", range="[0, inf)", magnitude=True)
+    ground_row: bool = setting(False, BOOLEAN, "Case 1: with z_max (5.12) also the complementary z_min = 0")
+    params: dict[str, Any] = setting(kind=TABLE, doc="the rule's own parameters (docs/avoidance.md, docs/extending.md)",
+                                     rule="the rule's keys only; no NaN or infinity", default_factory=dict)
+    neighbours: str = setting("graph", STRING, "whom the rule knows of: the consensus in-neighbours, or every agent "
+                              "within sensing_range", choices=NEIGHBOURS)
+    sensing_range: float = setting(12.0, NUMBER, "the range of \"range\" sensing and of the separating rule",
+                                   unit="m", magnitude=True, rule="> 2 r_s")
+    bound: str = setting("prediction", STRING, "a reading of (5.4)-(5.5): the rows bound the prediction, or the "
+                         "moves' own effect", choices=BOUNDS)
+    rows: str = setting("horizon", STRING, "Cases 2 and 4, a reading: the horizon steps that carry the rows",
+                        choices=ROW_STEPS)
 
     @property
     def enabled(self) -> bool:
@@ -83,17 +98,10 @@ class AvoidanceConfig:
         """Raise `ConfigError` (naming the dotted key) unless this configuration can fly n_agents."""
         if not isinstance(self.method, str):
             raise ConfigError(f"avoidance.method: expected a string, got {self.method!r}")
-        if not (np.isfinite(self.safety_radius) and self.safety_radius > 0):
-            raise ConfigError(f"avoidance.safety_radius: expected a positive number, got {self.safety_radius}")
-        if self.neighbours not in NEIGHBOURS:
-            raise ConfigError(f"avoidance.neighbours: expected one of {NEIGHBOURS}, got {self.neighbours!r}")
+        check_fields(self, "avoidance")
         if not (np.isfinite(self.sensing_range) and self.sensing_range > 2 * self.safety_radius):
             raise ConfigError(f"avoidance.sensing_range: expected a number of metres > 2 r_s = "
                               f"{2 * self.safety_radius}, got {self.sensing_range}")
-        if self.bound not in BOUNDS:
-            raise ConfigError(f"avoidance.bound: expected one of {BOUNDS}, got {self.bound!r}")
-        if self.rows not in ROW_STEPS:
-            raise ConfigError(f"avoidance.rows: expected one of {ROW_STEPS}, got {self.rows!r}")
         if not self.enabled:
             check_no_params(self)
             return

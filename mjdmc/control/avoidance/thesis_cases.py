@@ -43,19 +43,6 @@ from mjdmc.control.avoidance.table_5_1 import shape_bounds_array
 from mjdmc.errors import ConfigError
 
 DIRECTIONS = ("x", "y", "z")
-RULES = ("shape", "side")
-
-
-def _check_rule(config, n_agents: int) -> None:
-    check_no_params(config)
-    if config.rule not in RULES:
-        raise ConfigError(f"avoidance.rule: expected one of {RULES}, got {config.rule!r}")
-
-
-def _check_floor(config, n_agents: int) -> None:
-    check_no_params(config)
-    if config.evasion_floor is not None and not (np.isfinite(config.evasion_floor) and config.evasion_floor >= 0):
-        raise ConfigError(f"avoidance.evasion_floor: expected a number >= 0, got {config.evasion_floor}")
 
 
 def _check_per_agent(values, n_agents: int, key: str, one: str, allowed, each: str) -> None:
@@ -69,12 +56,12 @@ def _check_per_agent(values, n_agents: int, key: str, one: str, allowed, each: s
 
 
 def _check_case2(config, n_agents: int) -> None:
-    _check_rule(config, n_agents)
+    check_no_params(config)
     _check_per_agent(config.directions, n_agents, "directions", "one direction", DIRECTIONS, f"each of {DIRECTIONS}")
 
 
 def _check_case3(config, n_agents: int) -> None:
-    _check_floor(config, n_agents)
+    check_no_params(config)
     _check_per_agent(config.evasion, n_agents, "evasion", "one of +1/-1", (1, -1), "+1 or -1")
 
 
@@ -271,7 +258,7 @@ class Case4:
         return _conflict_rows(A, agent[rows], axis[rows], low, high, k1, self.steps, self.horizon)
 
 
-register_avoidance_rule("case1", Case1, validate=_check_floor)
+register_avoidance_rule("case1", Case1)
 register_avoidance_rule("case2", Case2, validate=_check_case2)
 register_avoidance_rule("case3", Case3, validate=_check_case3)
-register_avoidance_rule("case4", Case4, validate=_check_rule)
+register_avoidance_rule("case4", Case4)

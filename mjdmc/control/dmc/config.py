@@ -2,18 +2,22 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-
-import numpy as np
+from dataclasses import dataclass
 
 from mjdmc.control.feedback.limits import ControlLimits
 from mjdmc.control.feedback.linear_model import AXES
 from mjdmc.control.multiagent.consensus import CONSENSUS_READINGS
 from mjdmc.control.optimization.kernel import COMPILED, INPUT_CONSTRAINT_MODES, KernelSettings, check_route
 from mjdmc.errors import ConfigError
+from mjdmc.settings import INTEGER, LAMBDA, NUMBER, STRING, check_fields, setting, table
 
 
 ENGINES = ("batched", "per_agent")
+# Bounds that keep a run within about 1.5 GB of memory (measured: docs/cli.md), and quadcopter control.
+MAX_SAMPLE_TIME = 1.0  # [s] control period delta (the thesis: 0.05 s)
+MAX_PREDICTION_HORIZON = 2000  # n_p [steps]: 100 s of prediction at delta = 0.05 s
+MAX_CONTROL_HORIZON = 50  # n_u [moves]
+MEMORY = "the limit keeps the dynamic matrices in memory"
 #: readings of passages the thesis leaves open (docs/readings.md measures every combination)
 READINGS = {
     # R of (4.6)/(4.9): "diagonal": the diagonal of G'G multiplied by lambda (the text after (4.9)),
@@ -84,58 +88,57 @@ class DmcConfig:
             the most of what the thesis reports on its own models.
     """
 
-    sample_time: float = 0.05
-    prediction_horizon: int = 180
-    control_horizon: int = 2
-    move_suppression: dict[str, float] = field(default_factory=lambda: {a: 1.001 for a in AXES})
-    setpoint_filter: float = 0.6
-    barrier_weight: float = 1.0
-    limits: ControlLimits = ControlLimits()
-    solver: str = "proxqp"
-    coupled_solver: str | None = None
-    input_constraint: str = "barrier"
-    consensus: str = "euler_step"
-    engine: str = "batched"
-    tilt_limit: float | None = None
-    move_suppression_form: str = "diagonal"
-    step_response: str = "input"
-    rate_bounds: str = "command"
-    setpoint_start: str = "previous"
-    correction: str = "current"
-    initial_input: str = "hold"
+    sample_time: float = setting(0.05, NUMBER, "delta, the control period", unit="s",
+                                 range=f"(0, {MAX_SAMPLE_TIME:g}]")
+    prediction_horizon: int = setting(180, INTEGER, "n_p, the prediction horizon in control periods",
+                                      range=f"[1, {MAX_PREDICTION_HORIZON}]", why=MEMORY)
+    control_horizon: int = setting(2, INTEGER, "n_u, the moves per axis", range=f"[1, {MAX_CONTROL_HORIZON}]",
+                                   why=MEMORY, rule="at most control.prediction_horizon")
+    move_suppression: dict[str, float] = setting(
+        kind=LAMBDA, doc="lambda of (4.6)/(4.9), one for every axis or a table {x, y, z, psi}", range="[1, inf)",
+        why="the thesis uses 1.001", shown="`1.001`", default_factory=lambda: {a: 1.001 for a in AXES})
+    setpoint_filter: float = setting(0.6, NUMBER, "alpha of the setpoint trajectory (4.4)", range="[0, 1)")
+    barrier_weight: float = setting(1.0, NUMBER, "mu of the log barrier on the input rates (5.6)", range="[0, inf)")
+    limits: ControlLimits = table(None, ControlLimits, ControlLimits())
+    solver: str = setting("proxqp", STRING, "how the per-axis problems are solved: a qpsolvers backend, or "
+                          "\"compiled\" (ours)", rule="installed; \"compiled\" not with rate_bounds = \"cumulative\"")
+    coupled_solver: str | None = setting(None, STRING, "the same for the coupled x-y-z problems of the separating "
+                                         "rule", shown="`\"compiled\"` (barrier, mu > 0), else `\"daqp\"`",
+                                         rule="installed")
+    input_constraint: str = setting("barrier", STRING, "the input rate bounds: the barrier (5.6) or hard bounds",
+                                    choices=INPUT_CONSTRAINT_MODES)
+    consensus: str = setting("euler_step", STRING, "the reading of the consensus (4.3)", choices=CONSENSUS_READINGS)
+    engine: str = setting("batched", STRING, "all agents stepped together, or each alone (identical results)",
+                          choices=ENGINES)
+    tilt_limit: float | None = setting(None, NUMBER, "rows |theta_hat|, |phi_hat| <= tilt_limit on the predicted "
+                                       "world-aligned tilt (ours)", unit="rad", range="(0, pi/2)",
+                                       rule="not with rate_bounds = \"cumulative\"")
+    move_suppression_form: str = setting("diagonal", STRING, "a reading: R of (4.6)/(4.9) (docs/readings.md)",
+                                         choices=READINGS["move_suppression_form"])
+    step_response: str = setting("input", STRING, "a reading: the DMC's step response and decision variable",
+                                 choices=READINGS["step_response"])
+    rate_bounds: str = setting("command", STRING, "a reading of the rate bounds (5.7)-(5.8)",
+                               choices=READINGS["rate_bounds"])
+    setpoint_start: str = setting("previous", STRING, "a reading: where the setpoint trajectory (4.4) starts",
+                                  choices=READINGS["setpoint_start"])
+    correction: str = setting("current", STRING, "a reading of the prediction correction (4.14)",
+                              choices=READINGS["correction"])
+    initial_input: str = setting("hold", STRING, "a reading: u^- of (4.10) at t = 0", choices=READINGS["initial_input"])
 
     def __post_init__(self) -> None:
         lam = self.move_suppression
-        if isinstance(lam, (int, float)):
-            object.__setattr__(self, "move_suppression", {a: float(lam) for a in AXES})
-        elif set(lam) != set(AXES):
+        if not isinstance(lam, (int, float)) and set(lam) != set(AXES):
             raise ConfigError(f"control.move_suppression: expected a number or a table with keys {list(AXES)}, "
                               f"got keys {sorted(lam)}")
-        if not (np.isfinite(self.sample_time) and self.sample_time > 0):
-            raise ConfigError(f"control.sample_time: expected a positive number, got {self.sample_time}")
-        if int(self.prediction_horizon) != self.prediction_horizon or self.prediction_horizon < 1:
-            raise ConfigError(f"control.prediction_horizon: expected a positive integer, got {self.prediction_horizon}")
-        if (int(self.control_horizon) != self.control_horizon
-                or not 1 <= self.control_horizon <= self.prediction_horizon):
+        check_fields(self, "control")
+        if isinstance(lam, (int, float)):
+            object.__setattr__(self, "move_suppression", {a: float(lam) for a in AXES})
+        if self.control_horizon > self.prediction_horizon:
             raise ConfigError(f"control.control_horizon: expected an integer in [1, prediction_horizon], "
                               f"got {self.control_horizon}")
-        if not 0 <= self.setpoint_filter < 1:
-            raise ConfigError(f"control.setpoint_filter: expected a number in [0, 1), got {self.setpoint_filter}")
-        if self.input_constraint not in INPUT_CONSTRAINT_MODES:
-            raise ConfigError(f"control.input_constraint: expected one of {INPUT_CONSTRAINT_MODES}, "
-                              f"got {self.input_constraint!r}")
-        kernel = KernelSettings(mode=self.input_constraint, barrier_weight=self.barrier_weight)  # validates mu
+        kernel = KernelSettings(mode=self.input_constraint, barrier_weight=self.barrier_weight)
         check_route(self.solver, "control.solver", kernel)
         check_route(self.coupled_route, "control.coupled_solver", kernel)
-        if self.engine not in ENGINES:
-            raise ConfigError(f"control.engine: expected one of {ENGINES}, got {self.engine!r}")
-        if self.tilt_limit is not None and not (np.isfinite(self.tilt_limit) and 0 < self.tilt_limit < np.pi / 2):
-            raise ConfigError(f"control.tilt_limit: expected a number of radians in (0, pi/2), got {self.tilt_limit}")
-        if self.consensus not in CONSENSUS_READINGS:
-            raise ConfigError(f"control.consensus: expected one of {CONSENSUS_READINGS}, got {self.consensus!r}")
-        for key, allowed in READINGS.items():
-            if getattr(self, key) not in allowed:
-                raise ConfigError(f"control.{key}: expected one of {allowed}, got {getattr(self, key)!r}")
         if self.rate_bounds == "cumulative" and self.solver == COMPILED:
             raise ConfigError("control.solver: 'compiled' does not solve the problems of control.rate_bounds = "
                               "'cumulative' (its relaxation LP fails on them); use a qpsolvers backend such as "

@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mjdmc.errors import ConfigError
+from mjdmc.settings import NUMBER, check_fields, setting
 
 
 @dataclass(frozen=True)
@@ -18,14 +18,13 @@ class ControlLimits:
         thrust: |T_bar| = |T - mg| <= thrust [N].
     """
 
-    torque: float = 12.0
-    thrust: float = 20.0
+    torque: float = setting(12.0, NUMBER, "bound on the torque inputs u_x, u_y, u_psi of the whole command",
+                            unit="rad/s^2", range="(0, inf)", key="torque_limit")
+    thrust: float = setting(20.0, NUMBER, "bound on the thrust input u_z = T - mg of the whole command", unit="N",
+                            range="(0, inf)", key="thrust_limit")
 
     def __post_init__(self) -> None:
-        for name in ("torque", "thrust"):
-            value = getattr(self, name)
-            if not (np.isfinite(value) and value > 0):
-                raise ConfigError(f"control.{name}_limit: expected a positive number, got {value}")
+        check_fields(self, "control")
 
     @property
     def per_axis(self) -> np.ndarray:

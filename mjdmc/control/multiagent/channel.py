@@ -42,6 +42,7 @@ import numpy as np
 from mjdmc.control.multiagent.network import Broadcasts, Inbox, Network
 from mjdmc.errors import ConfigError
 from mjdmc.faults import Fault, active, fault_times
+from mjdmc.settings import INTEGER, NUMBER, check_fields, setting
 
 CHANNEL_STREAM = 2  # the second entry of the seed sequence of the losses
 SENSING_STREAM = 3  # the same for the channel of range-sensed avoidance messages (`DmcTeam.range_channel`)
@@ -53,10 +54,12 @@ class CommunicationConfig:
     """The scenario's `[communication]`: delay [s], loss (probability), burst [messages], range [m]
     (None: no limit)."""
 
-    delay: float = 0.0
-    loss: float = 0.0
-    burst: int = 1
-    range: float | None = None
+    delay: float = setting(0.0, NUMBER, "the messages' delay", unit="s", range="[0, inf)",
+                           rule=f"whole control periods, at most {MAX_DELAY_PERIODS}")
+    loss: float = setting(0.0, NUMBER, "the probability that a message is lost (seeded)", range="[0, 1]")
+    burst: int = setting(1, INTEGER, "consecutive messages lost per loss", range="[1, inf)")
+    range: float | None = setting(None, NUMBER, "the radio's range (none: no limit)", unit="m", range="(0, inf)",
+                                  magnitude=True)
 
     @property
     def ideal(self) -> bool:
@@ -68,18 +71,11 @@ class CommunicationConfig:
 
     def validate(self, sample_time: float) -> None:
         """One-line `ConfigError` naming `communication.<key>`."""
-        if not (np.isfinite(self.delay) and self.delay >= 0):
-            raise ConfigError(f"communication.delay: expected a number of seconds >= 0, got {self.delay}")
+        check_fields(self, "communication")
         k = self.delay / sample_time
         if abs(k - round(k)) > 1e-9 * max(1.0, k) or round(k) > MAX_DELAY_PERIODS:
             raise ConfigError(f"communication.delay: expected a whole number of control periods (control.sample_time "
                               f"= {sample_time} s), at most {MAX_DELAY_PERIODS}, got {self.delay} ({k:.4g} periods)")
-        if not (np.isfinite(self.loss) and 0 <= self.loss <= 1):
-            raise ConfigError(f"communication.loss: expected a probability in [0, 1], got {self.loss}")
-        if isinstance(self.burst, bool) or not isinstance(self.burst, (int, np.integer)) or self.burst < 1:
-            raise ConfigError(f"communication.burst: expected an integer >= 1 (messages), got {self.burst!r}")
-        if self.range is not None and not (np.isfinite(self.range) and self.range > 0):
-            raise ConfigError(f"communication.range: expected a positive number of metres, got {self.range}")
 
 
 @dataclass

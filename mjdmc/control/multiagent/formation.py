@@ -26,6 +26,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from mjdmc.errors import ConfigError
+from mjdmc.settings import NUMBER, PAIRS, POINTS, STRING, check_fields, setting
+
+#: the formation's kinds (`FormationConfig.shape`)
+SHAPES = ("ring", "explicit", "goals")
 
 
 @dataclass(frozen=True)
@@ -35,17 +39,24 @@ class FormationConfig:
     absolute (N, 3) `goals` [m], no consensus, each approached with a desired position at most `lead`
     [m] ahead."""
 
-    shape: str = "ring"
-    radius: float = 7.5
-    altitude: float = 15.0
-    altitude_step: float = 0.0
-    offsets: tuple[tuple[float, float], ...] | None = None
-    goals: tuple[tuple[float, float, float], ...] | None = None
-    lead: float = 3.0
+    shape: str = setting("ring", STRING, "a ring, explicit offsets, or absolute goals (ours)", choices=SHAPES)
+    radius: float = setting(7.5, NUMBER, "the ring's radius (2.9)-(2.11)", unit="m", range="(0, inf)", magnitude=True)
+    altitude: float = setting(15.0, NUMBER, "agent 1's preassigned altitude", unit="m", range="(0, inf)",
+                              magnitude=True)
+    altitude_step: float = setting(0.0, NUMBER, "agent i flies at altitude + (i - 1) altitude_step", unit="m",
+                                   magnitude=True, rule="every agent above the ground")
+    offsets: tuple[tuple[float, float], ...] | None = setting(None, PAIRS, "shape \"explicit\": each agent's slot "
+                                                              "relative to agent 1's", unit="m", magnitude=True,
+                                                              rule="one pair per agent")
+    goals: tuple[tuple[float, float, float], ...] | None = setting(None, POINTS, "shape \"goals\": each agent's "
+                                                                   "absolute goal (no consensus, psi_d = 0)",
+                                                                   unit="m", magnitude=True,
+                                                                   rule="one point per agent, z > 0")
+    lead: float = setting(3.0, NUMBER, "shape \"goals\": the desired position is at most this far ahead on the "
+                          "line to the goal", unit="m", range="(0, inf)", magnitude=True)
 
     def __post_init__(self) -> None:
-        if not (np.isfinite(self.lead) and self.lead > 0):
-            raise ConfigError(f"formation.lead: expected a positive number of metres, got {self.lead}")
+        check_fields(self, "formation")
 
     @property
     def absolute(self) -> bool:
@@ -63,7 +74,7 @@ class FormationConfig:
             return offsets
         if self.shape == "goals":
             return self.goal_positions(n_agents)[:, :2]
-        raise ConfigError(f"formation.shape: expected 'ring', 'explicit' or 'goals', got {self.shape!r}")
+        raise ConfigError(f"formation.shape: expected one of {list(SHAPES)}, got {self.shape!r}")
 
     def altitudes(self, n_agents: int) -> np.ndarray:
         """(N,) preassigned altitudes z_d [m] (with goals: the goals' z)."""
