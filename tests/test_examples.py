@@ -18,6 +18,18 @@ def test_example_flies_and_exits_0(script, expected, tmp_path):
     assert expected in proc.stdout and "closest pair" in proc.stdout
 
 
+def test_the_controller_examples_gains_are_parameters_checked_in_one_line(tmp_path):
+    """A good gain flies, a bad one is refused before the flight: exit 2 and one line naming the key."""
+    run = [sys.executable, str(EXAMPLES / "custom_controller.py"), "1"]
+    good = subprocess.run([*run, "controller_params.tilt_max=0.3"], capture_output=True, text=True, cwd=tmp_path,
+                          timeout=300)
+    assert good.returncode == 0 and "flown by pd_slots" in good.stdout, good.stderr
+    bad = subprocess.run([*run, "controller_params.velocity_gain=-1"], capture_output=True, text=True, cwd=tmp_path,
+                         timeout=300)
+    assert bad.returncode == 2 and bad.stdout == ""
+    assert bad.stderr == "error: controller_params.velocity_gain: expected a number in (0, 100], got -1\n"
+
+
 def test_a_registered_coupling_rule_is_solved_over_x_y_z_together():
     """The example's rule couples axes: the team poses one 3 n_u problem per constrained agent."""
     sys.path.insert(0, str(EXAMPLES))
