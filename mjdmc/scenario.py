@@ -347,7 +347,7 @@ def normalise_aliases(tree: dict) -> None:
     if not isinstance(av, dict) or "case" not in av:
         return
     case = av.pop("case")
-    if isinstance(case, bool) or case not in CASE_METHODS:
+    if isinstance(case, bool) or not isinstance(case, int) or case not in CASE_METHODS:
         raise ConfigError(f"avoidance.case: expected one of {sorted(CASE_METHODS)}, got {case!r}")
     if "method" in av and av["method"] != CASE_METHODS[case]:
         raise ConfigError(f"avoidance.case: {case} contradicts avoidance.method = {av['method']!r} "

@@ -128,6 +128,7 @@ OVERRIDE_VALUES = (st.sampled_from(["1", "-1", "0", "1e308", "nan", "inf", "[]",
 @example([("control.sample_time", "1e308")])  # OverflowError once
 @example([("physics.timestep", "1e-300")])  # ValueError: maximum dimension once
 @example([("seed", "-1"), ("start_jitter", "0.01")])  # ValueError in numpy once
+@example([("avoidance.case", "[]")])  # TypeError (an unhashable alias) once
 def test_random_overrides_raise_only_config_errors(overrides):
     _only_config_errors(lambda: load_scenario(CASE2, [f"{k}={v}" for k, v in overrides]))
 
