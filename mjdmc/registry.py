@@ -57,5 +57,9 @@ class Registry(Generic[T]):
             del self._built_in[name]
         return self._entries[name]
 
+    def pending(self, name: str) -> bool:
+        """Whether `name` is a built-in entry whose module is not imported yet."""
+        return name in self._built_in
+
     def names(self) -> list[str]:
         return sorted({*self._entries, *self._built_in})

@@ -75,6 +75,7 @@ def test_the_cycle_check_finds_a_cycle(tmp_path, monkeypatch):
 #: not imports.
 LAYERS = (
     ("errors",),
+    ("settings",),  # how a configuration field is declared (imports errors only)
     ("mjdmc", "bounds", "extras", "faults", "interrupt", "lazy", "registry", "resources", "toml_files"),
     ("plant",),
     ("control", "control.estimation", "control.feedback", "control.messages", "control.optimization",

@@ -16,19 +16,25 @@ A factory that takes a `links` keyword (`TeamLinks`) is handed, when the flight 
 carries its messages (the radio of `[communication]` and the message faults) and what reads the
 moving spheres (`[sensing]`); a factory without it flies only where every message would arrive at
 once (`mjdmc.realism` refuses a radio for it in one line).
+
+A controller's own parameters are the scenario's `controller_params` table, checked by the
+validator it registers and given to its factory as `scenario.controller_params`; the built-in
+controllers take none.
 """
 
 from __future__ import annotations
 
+import copy
 import inspect
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
-from mjdmc.registry import Registry
+from mjdmc.errors import ConfigError
 from mjdmc.plant.state import AgentStates
+from mjdmc.registry import Registry
 
 COUNTERS = ("constrained", "softened", "inexact", "qp_calls", "newton_iterations", "deadlocks")
 
@@ -96,19 +102,58 @@ def takes_links(factory: Callable) -> bool:
 
 #: factory(scenario: mjdmc.scenario.Scenario, scene: mjdmc.plant.scene.Scene[, links: TeamLinks]) -> TeamController
 ControllerFactory = Callable[[Any, Any], TeamController]
-#: the built-in controllers, imported when first flown or described
-BUILT_IN_CONTROLLERS = {"dmc": "mjdmc.control.multiagent.team:dmc_controller"}
-_CONTROLLERS: Registry[ControllerFactory] = Registry("controller", "controller", built_in=BUILT_IN_CONTROLLERS)
+#: validate(params: dict, n_agents: int) raises ConfigError (naming `controller_params.<key>`) for parameters
+#: the controller cannot fly; `params` holds its defaults overridden by the scenario's
+ControllerValidator = Callable[[dict, int], None]
+#: the scenario key of a controller's parameters
+PARAMS_KEY = "controller_params"
 
 
-def register_controller(name: str, factory: ControllerFactory | None = None, *, replace: bool = False):
+@dataclass(frozen=True)
+class ControllerSpec:
+    """A registered controller: its name, factory, the check of its parameters and their defaults."""
+
+    name: str
+    factory: ControllerFactory
+    validate: ControllerValidator | None = None
+    defaults: Mapping[str, Any] | None = None
+
+    def params(self, given: Mapping[str, Any], n_agents: int) -> dict[str, Any]:
+        """The parameters the controller flies with: its `defaults` overridden by `given` (the scenario's
+        `controller_params`), validated.  A key that is not among the defaults is unknown (with defaults);
+        a controller registered with neither defaults nor a validator takes none."""
+        if self.defaults is None and self.validate is None and given:
+            raise ConfigError(f"{PARAMS_KEY}.{sorted(map(str, given))[0]}: unknown key (controller = {self.name!r} "
+                              f"has no parameters)")
+        if self.defaults is not None:
+            unknown = sorted(set(map(str, given)) - set(self.defaults))
+            if unknown:
+                raise ConfigError(f"{PARAMS_KEY}.{unknown[0]}: unknown key (controller = {self.name!r} takes "
+                                  f"{sorted(self.defaults)})")
+        params = copy.deepcopy({**(self.defaults or {}), **given})
+        if self.validate is not None:
+            self.validate(params, n_agents)
+        return params
+
+
+#: the built-in controllers (each a `ControllerSpec` taking no parameters), imported when first flown or described
+BUILT_IN_CONTROLLERS = {"dmc": "mjdmc.control.multiagent.team:DMC_CONTROLLER"}
+_CONTROLLERS: Registry[ControllerSpec] = Registry("controller", "controller", built_in=BUILT_IN_CONTROLLERS)
+
+
+def register_controller(name: str, factory: ControllerFactory | None = None, *,
+                        validate: ControllerValidator | None = None, defaults: Mapping[str, Any] | None = None,
+                        replace: bool = False):
     """Register `factory(scenario, scene) -> TeamController` as controller `name` (usable as a decorator); a
-    factory that also takes `links` (`TeamLinks`) gets the flight's message transport when it is built."""
-    register = _CONTROLLERS.decorator(name, lambda f: f, replace)
+    factory that also takes `links` (`TeamLinks`) gets the flight's message transport when it is built.
+    Its parameters are the scenario's `controller_params` table: `defaults` {key: value} (the keys it
+    takes, and their values where the scenario gives none), `validate(params, n_agents)` raises
+    `ConfigError` for values it cannot fly; the factory reads them as `scenario.controller_params`."""
+    register = _CONTROLLERS.decorator(name, lambda f: ControllerSpec(name, f, validate, defaults), replace)
     return register if factory is None else register(factory)
 
 
-def controller_factory(name: str) -> ControllerFactory:
+def controller_spec(name: str) -> ControllerSpec:
     """The registered controller `name` (ConfigError naming `controller` if there is none)."""
     return _CONTROLLERS.get(name)
 
@@ -116,6 +161,19 @@ def controller_factory(name: str) -> ControllerFactory:
 def check_controller(name: str) -> None:
     """ConfigError naming `controller` unless `name` is a registered controller (imports no controller)."""
     _CONTROLLERS.check(name)
+
+
+def controller_params(name: str, given: Mapping[str, Any], n_agents: int) -> dict[str, Any]:
+    """The parameters the registered controller `name` flies with (`ControllerSpec.params`), for a built-in
+    controller without importing it (the built-ins take none); ConfigError naming `controller` if there is
+    no such controller."""
+    check_controller(name)
+    if _CONTROLLERS.pending(name):
+        return ControllerSpec(name, None).params(given, n_agents)
+    return controller_spec(name).params(given, n_agents)
+def controller_factory(name: str) -> ControllerFactory:
+    """The factory of the registered controller `name` (ConfigError naming `controller` if there is none)."""
+    return _CONTROLLERS.get(name).factory
 
 
 def controller_names() -> list[str]:

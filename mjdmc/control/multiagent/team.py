@@ -52,7 +52,7 @@ from mjdmc.control.messages import Broadcasts, Inbox
 from mjdmc.control.multiagent.consensus import consensus_update, validate_adjacency
 from mjdmc.control.multiagent.formation import FormationConfig
 from mjdmc.control.multiagent.network import Network
-from mjdmc.control.protocol import StepTelemetry, TeamLinks
+from mjdmc.control.protocol import ControllerSpec, StepTelemetry, TeamLinks
 from mjdmc.plant.quad import QuadParams
 from mjdmc.plant.state import AgentStates
 
@@ -296,3 +296,7 @@ def dmc_controller(scenario, scene, links: TeamLinks = TeamLinks(), problem_hook
     return build_team(scene.starts, np.array(scenario.adjacency), scenario.formation, scenario.control, scene.quad,
                       scenario.avoidance, scene.obstacle_centers, scene.obstacle_radii, scene.obstacle_velocities,
                       links=links, problem_hook=problem_hook)
+
+
+#: the built-in controller "dmc" (`mjdmc.control.protocol.BUILT_IN_CONTROLLERS`): no parameters of its own
+DMC_CONTROLLER = ControllerSpec("dmc", dmc_controller)
