@@ -1,5 +1,5 @@
 """Command line: `mjdmc run SCENARIO.toml`, `mjdmc reproduce`, `mjdmc bench`, `mjdmc campaign`, `mjdmc campaign-report`,
-`mjdmc generate`.
+`mjdmc arena`, `mjdmc generate`.
 
 Exit codes (docs/cli.md): 0 success, 2 bad input (one line naming the field,
 before any simulation), 1 runtime failure, 130 / 143 interrupted by SIGINT /
@@ -147,6 +147,17 @@ def _parser() -> argparse.ArgumentParser:
     _campaign_options(grid)
     grid.add_argument("--seeds", metavar="LIST", help="override the grid's seeds (short checks), e.g. 1-3 or 1,5")
     grid.add_argument("--doc", type=_path, metavar="PATH.md", help="also write the report there, figures beside it")
+    arena = command("arena", "fly avoidance methods side by side on a suite of scenarios and write their "
+                    "leaderboard (mjdmc.apps.arena)")
+    arena.add_argument("suite", metavar="SUITE", help="a shipped suite (standard: scenarios/arena/), a folder of "
+                       "scenario files, or a glob")
+    arena.add_argument("--methods", required=True, metavar="M1,M2,...",
+                       help="registered avoidance rules or controllers (mjdmc list), each flown where it applies")
+    arena.add_argument("--seeds", required=True, metavar="LIST", help="the seeds, one run each per method and "
+                       "scenario: numbers and inclusive ranges, e.g. 1-20 or 1,5,9-12")
+    arena.add_argument("--jitter", type=float, default=0.001, metavar="SIGMA",
+                       help="standard deviation of the seeded x-y start offsets [m]")
+    _campaign_options(arena)
     gen = command("generate", "write a generated swarm scenario (swaps, random boxes, formation changes, an "
                   "obstacle forest, spheres crossing a formation; mjdmc.apps.generate)")
     gen.add_argument("kind", choices=["circle", "sphere", "box", "formation", "forest", "dense", "crossing"],
@@ -202,7 +213,7 @@ def main(argv: list[str] | None = None) -> int:
         args = _parser().parse_args(argv)
     except SystemExit as done:  # --help, or a one-line usage error
         return done.code if isinstance(done.code, int) else 2
-    if args.command in ("run", "campaign", "campaign-report"):
+    if args.command in ("run", "campaign", "campaign-report", "arena"):
         with catch_stop_signals(restore=argv is not None):
             return _command(args, argv)  # its exception, and what that holds, freed inside the block
     return _command(args, argv)
@@ -218,7 +229,7 @@ def _command(args, argv) -> int:
             return _bench(args, argv)
         if args.command == "list":
             return _list()
-        if args.command in ("campaign", "campaign-report"):
+        if args.command in ("campaign", "campaign-report", "arena"):
             return _campaign(args, argv)
         if args.command == "generate":
             return _generate(args)
@@ -395,7 +406,7 @@ def _bench(args, argv) -> int:
 
 
 def _campaign(args, argv) -> int:
-    """`mjdmc campaign` and `mjdmc campaign-report`: 0 when every run was flown (failed runs are results), else
+    """`mjdmc campaign`, `campaign-report` and `arena`: 0 when every run was flown (failed runs are results), else
     the finished runs are kept and the exit is 130 / 143 (a signal) or 1 (a worker died)."""
     import shlex
 
@@ -412,6 +423,12 @@ def _campaign(args, argv) -> int:
                                args.sweep[0] if args.sweep else None, backend, command, args.quiet,
                                resume=args.resume)
         wrote = "runs.csv, runs.jsonl, summary.json, closest_approach.png" + (", safe_rate.png" if args.sweep else "")
+    elif args.command == "arena":
+        from mjdmc.apps.arena import run_arena
+
+        outcome = run_arena(args.suite, args.methods, args.seeds, args.out, args.jitter, args.duration, backend,
+                            command, args.quiet, resume=args.resume)
+        wrote = "leaderboard.json, leaderboard.md, safe_rate.png, time_to_goal.png, runs.csv, runs.jsonl, summary.json"
     else:
         from mjdmc.apps.campaign_report import run_report
 
