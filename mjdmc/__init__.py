@@ -9,7 +9,8 @@ The public API (imported on first use, so `import mjdmc` stays light):
 - scenarios and runs: `load_scenario`, `Scenario`, `simulate`, `RunResult`, `write_outputs`,
   `pair_label` (how the metrics name a pair of agents: `Q1-2`);
 - extending: `register_avoidance_rule` (with `AvoidanceConfig`, `Knowledge`, `OutputRows`,
-  `RuleContext`), `register_controller` (with `TeamController`, `StepTelemetry`); docs/extending.md;
+  `RuleContext`), `register_controller` (with `TeamController`, `StepTelemetry`), `register_plant` (with
+  `PlantCapabilities`); docs/extending.md;
 - errors: `MjdmcError` (the root), `ConfigError` (bad input), `SimulationError`.
 
 Importing mjdmc never opens a display: MUJOCO_GL defaults to "disable" so that
@@ -31,6 +32,7 @@ _LAZY = {
     "RuleContext": "mjdmc.control.avoidance",
     "register_controller": "mjdmc.control.protocol", "TeamController": "mjdmc.control.protocol",
     "StepTelemetry": "mjdmc.control.protocol",
+    "register_plant": "mjdmc.sim.plant", "PlantCapabilities": "mjdmc.sim.plant",
 }
 
 __all__ = ["ConfigError", "MjdmcError", "SimulationError", *_LAZY]

@@ -48,8 +48,9 @@ class Fault:
         return self.agent - 1
 
 
-def validate_faults(faults: tuple[Fault, ...], n_agents: int, plant: str) -> None:
-    """One-line `ConfigError` naming `faults.<k>.<key>` unless every fault can be applied."""
+def validate_faults(faults: tuple[Fault, ...], n_agents: int, plant: str, *, rotors: bool) -> None:
+    """One-line `ConfigError` naming `faults.<k>.<key>` unless every fault can be applied on the plant named
+    `plant`, which has rotors a `motor_out` fault can stop if `rotors` (`PlantCapabilities.rotors`)."""
     seen: set[tuple[int, str]] = set()
     for k, fault in enumerate(faults, start=1):
         where = f"faults.{k}"
@@ -61,9 +62,9 @@ def validate_faults(faults: tuple[Fault, ...], n_agents: int, plant: str) -> Non
             raise ConfigError(f"{where}.time: expected a number of seconds >= 0, got {fault.time!r}")
         if fault.kind not in FAULT_KINDS:
             raise ConfigError(f"{where}.kind: expected one of {list(FAULT_KINDS)}, got {fault.kind!r}")
-        if fault.kind == "motor_out" and plant != "mujoco":
-            raise ConfigError(f"{where}.kind: \"motor_out\" needs plant = \"mujoco\" (the thesis' {plant} model has "
-                              f"no rotors), got plant = {plant!r}")
+        if fault.kind == "motor_out" and not rotors:
+            raise ConfigError(f"{where}.kind: \"motor_out\" needs plant = \"mujoco\" or another plant with rotors, got "
+                              f"plant = {plant!r}, which has none")
         if (fault.agent, fault.kind) in seen:
             raise ConfigError(f"{where}: agent {fault.agent} already has a {fault.kind!r} fault (expected each kind "
                               f"once per agent)")

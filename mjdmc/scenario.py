@@ -9,7 +9,7 @@ in one line (`ConfigError`).  Schema (defaults are Table 6.1's):
     seed = 0                       # seeds every random draw: start jitter, sensor noise, losses, gusts
     start_jitter = 0.0             # [m] std. dev. of a random x-y offset of every start (0: none)
     description = "..."            # optional
-    plant = "mujoco"               # | "linear" | "nonlinear": the thesis' models (mjdmc.sim.plant)
+    plant = "mujoco"               # | "linear" | "nonlinear": the thesis' models | a registered plant (mjdmc.sim.plant)
     [physics]     timestep = 0.002,
                   the air (MuJoCo only; all off by default, mjdmc.sim.aerodynamics):
                   wind = [vx, vy, vz] [m/s], gust = std. dev. [m/s] (seeded), gust_time = 1.0 [s],
@@ -135,7 +135,7 @@ from mjdmc.plant.scene import Obstacle
 from mjdmc.resources import resolve_scenario
 from mjdmc.sim.aerodynamics import AeroConfig
 from mjdmc.sim.loop import whole_periods
-from mjdmc.sim.plant import PLANTS
+from mjdmc.sim.plant import plant_capabilities
 from mjdmc.sim.sensing import SensingConfig
 from mjdmc.toml_files import MAX_NESTING, check_nesting, read_toml_file, text_nesting
 
@@ -209,7 +209,7 @@ class Scenario:
             every start (numpy's default_rng(seed)); 0 flies the starts as
             written.  Used to measure how sensitive an outcome is.
         plant: what flies: "mujoco" (rigid bodies), "linear" (3.27)-(3.30)
-            or "nonlinear" (3.26) (`mjdmc.sim.plant`).
+            or "nonlinear" (3.26), or another registered plant (`mjdmc.sim.plant`).
         sensing: the sensors and estimator between the plant and the controller
             (`mjdmc.sim.sensing`); None: the controller reads the exact state.
         communication: the DMC team's radio (`mjdmc.control.multiagent.channel`).
@@ -594,8 +594,7 @@ def scenario_from_tree(tree: dict) -> Scenario:
     if jitter < 0:
         raise ConfigError(f"start_jitter: expected a number >= 0 [m], got {jitter}")
     plant = tree.get("plant", "mujoco")
-    if plant not in PLANTS:
-        raise ConfigError(f"plant: expected one of {PLANTS}, got {plant!r}")
+    plant_capabilities(plant)  # validates the name against the registered plants
     sensing, communication, faults, aero = _realism(tree, n, control.sample_time, plant)
     obstacles = tuple(Obstacle(tuple(float(v) for v in o["center"]), float(o["radius"]),
                                tuple(float(v) for v in o.get("velocity", (0.0, 0.0, 0.0))))
@@ -631,5 +630,5 @@ def _realism(tree: dict, n_agents: int, sample_time: float,
                                         range=float(table["range"]) if "range" in table else None)
     communication.validate(sample_time)
     faults = tuple(Fault(agent=f["agent"], time=float(f["time"]), kind=f["kind"]) for f in tree.get("faults", []))
-    validate_faults(faults, n_agents, plant)
+    validate_faults(faults, n_agents, plant, rotors=plant_capabilities(plant).rotors)
     return sensing, communication, faults, aero

@@ -131,7 +131,8 @@ def test_bad_plant_exits_2_with_one_line_naming_the_key(tmp_path, capsys):
     out = tmp_path / "out"
     assert main(["run", str(THESIS / "case2.toml"), "--set", "plant=rigid", "--out", str(out), "--quiet"]) == 2
     err = capsys.readouterr().err.strip()
-    assert err == "mjdmc: error: plant: expected one of ('mujoco', 'linear', 'nonlinear'), got 'rigid'"
+    assert err == "mjdmc: error: plant: expected one of the registered plants ['linear', 'mujoco', 'nonlinear'], got " \
+        "'rigid'"
     assert not out.exists()
 
 

@@ -58,7 +58,7 @@ def test_reproduce_rejects_unknown_plants(tmp_path, capsys):
     out = tmp_path / "rep"
     assert main(["reproduce", "--out", str(out), "--only", "case2", "--plants", "mujoco", "rigid"]) == 2
     assert capsys.readouterr().err.strip() == \
-        "mjdmc: error: --plants: expected one of mujoco, linear, nonlinear, got 'rigid' (see mjdmc reproduce --help)"
+        "mjdmc: error: --plants: expected some of mujoco, linear, nonlinear, got 'rigid'"
     assert not out.exists()
 
 

@@ -44,7 +44,11 @@ then every scalar metric, per-axis ones as `solve_time_ms.x.mean`, ...),
 `closest_approach.png` (histogram and ECDF of each run's closest pair, with
 the 2 r_s line), with a sweep `safe_rate.png` (safe and completion rates
 with their 95 % intervals against the sweep values), and `plan.sha256` (the
-planned runs' digest, `mjdmc.apps.campaign_resume`).
+planned runs' digest and the plug-ins, `mjdmc.apps.campaign_resume`).
+
+Plug-ins (`--plugin`, `mjdmc.apps.plugins`): every worker, local or Ray,
+activates the campaign's plug-ins before its first run; summary.json lists
+them (`plugins`) and a resume must name the same ones.
 
 Interruption: each finished run is appended to `runs.partial.jsonl` in the
 stage as it comes in (flushed and synced).  On SIGINT / SIGTERM (noted by
@@ -75,7 +79,7 @@ import numpy as np
 
 from mjdmc.apps import strict_json
 from mjdmc.apps.campaign_backends import Backend, open_backend
-from mjdmc.apps.campaign_resume import PLAN, finished_runs, plan_digest
+from mjdmc.apps.campaign_resume import PLAN, check_plugins, finished_runs, plan_digest, plan_text
 from mjdmc.apps.output import StagedFolder, check_output_folder, signals_deferred, write_json
 from mjdmc.errors import ConfigError, MjdmcError
 from mjdmc.interrupt import Stopped, catch_stop_signals
@@ -248,15 +252,24 @@ def seeded_runs(scenario: str | Path, seeds: Sequence[int], jitter: float, overr
 
 # -- a run, in a worker --------------------------------------------------------------------------------------------
 
-def fly(scenario: Scenario) -> dict:
-    """Worker: the metrics of one run, or {"error": one line} if it stopped with an mjdmc error."""
+def fly(scenario: Scenario, plugins: Sequence[str] = ()) -> dict:
+    """Worker: the metrics of one run, or {"error": one line} if it stopped with an mjdmc error; the entry
+    points and `plugins` are activated first (once per process, `mjdmc.apps.plugins.activate`)."""
+    from mjdmc.apps.plugins import activate
     from mjdmc.run import simulate
 
     try:
+        activate(plugins)
         return simulate(scenario).metrics
     except MjdmcError as err:
         kind = "error" if isinstance(err, ConfigError) else "failed"
         return {"error": f"{kind}: {' '.join(str(err).split())}"}
+
+
+def fly_job(job: tuple[tuple[str, ...], Scenario]) -> dict:
+    """Worker: `fly(scenario, plugins)` of a job `(plugins, scenario)`."""
+    plugins, scenario = job
+    return fly(scenario, plugins)
 
 
 def make_record(index: int, task: Task, result: dict) -> dict:
@@ -466,8 +479,10 @@ def stopped_by(stop: BaseException | None) -> str | None:
 
 def execute(tasks: list[Task], backend: Backend, out: Path, protected: Iterable[Path],
             finish: Callable[[Path, list[dict], BaseException | None, float], dict], desc: str = "campaign",
-            quiet: bool = False, stops: tuple[type[BaseException], ...] = STOPS, resume: bool = False) -> Outcome:
-    """Fly `tasks` on `backend` into a staged `out`: each finished run appended to PARTIAL, then
+            quiet: bool = False, stops: tuple[type[BaseException], ...] = STOPS, resume: bool = False,
+            plugins: Sequence[str] = ()) -> Outcome:
+    """Fly `tasks` on `backend` into a staged `out`, every worker with the plug-ins `plugins` (ids,
+    `mjdmc.apps.plugins.plugin_id`): each finished run appended to PARTIAL, then
     `finish(folder, records, stopped, wall)` writes the outputs (returning the summary) and the folder is put in
     place, with PLAN.  A stop (`stops`, or an MjdmcError of the backend) after some run finished keeps those runs
     (`Outcome.stopped`); before any, the stage is removed and the stop raised.  SIGINT and SIGTERM are caught as
@@ -475,15 +490,17 @@ def execute(tasks: list[Task], backend: Backend, out: Path, protected: Iterable[
     runs that the interrupted campaign in `out` finished are kept and only the others flown
     (`mjdmc.apps.campaign_resume`)."""
     with catch_stop_signals():
-        return _execute(tasks, backend, out, protected, finish, desc, quiet, stops, resume)
+        return _execute(tasks, backend, out, protected, finish, desc, quiet, stops, resume, tuple(plugins))
 
 
 def _execute(tasks: list[Task], backend: Backend, out: Path, protected: Iterable[Path],
              finish: Callable[[Path, list[dict], BaseException | None, float], dict], desc: str, quiet: bool,
-             stops: tuple[type[BaseException], ...], resume: bool) -> Outcome:
+             stops: tuple[type[BaseException], ...], resume: bool, plugins: tuple[str, ...]) -> Outcome:
     protected = list(protected)
     check_output_folder(out, protected)
     digest = plan_digest(tasks)
+    if resume:
+        check_plugins(out, plugins)
     records: list[dict] = finished_runs(out, tasks, digest) if resume else []
     done = {r["index"] for r in records}
     todo = [k for k in range(len(tasks)) if k not in done]
@@ -493,8 +510,8 @@ def _execute(tasks: list[Task], backend: Backend, out: Path, protected: Iterable
         with open_backend(backend) as session:
             with signals_deferred():  # a stage exists only once it is known for removal
                 stage = StagedFolder(out, protected)
-            (stage.tmp / PLAN).write_text(digest + "\n", encoding="utf-8")
-            stopped = _collect(session, tasks, todo, stage.tmp, records, desc, quiet, stops)
+            (stage.tmp / PLAN).write_text(plan_text(digest, plugins), encoding="utf-8")
+            stopped = _collect(session, tasks, todo, stage.tmp, records, desc, quiet, stops, plugins)
     except (*stops, MjdmcError) as stop:  # while the backend starts or shuts down
         if stage is None:
             raise
@@ -525,20 +542,21 @@ def _execute(tasks: list[Task], backend: Backend, out: Path, protected: Iterable
 
 
 class _Flown(Sequence):
-    """The scenarios of the tasks numbered `todo`, each made when it is handed to a worker."""
+    """The jobs `(plugins, scenario)` of the tasks numbered `todo` (`fly_job`), each made when it is handed to
+    a worker."""
 
-    def __init__(self, tasks: list[Task], todo: list[int]):
-        self.tasks, self.todo = tasks, todo
+    def __init__(self, tasks: list[Task], todo: list[int], plugins: tuple[str, ...]):
+        self.tasks, self.todo, self.plugins = tasks, todo, plugins
 
     def __len__(self) -> int:
         return len(self.todo)
 
-    def __getitem__(self, k: int) -> Scenario:
-        return self.tasks[self.todo[k]].scenario
+    def __getitem__(self, k: int) -> tuple[tuple[str, ...], Scenario]:
+        return self.plugins, self.tasks[self.todo[k]].scenario
 
 
 def _collect(session, tasks: list[Task], todo: list[int], folder: Path, records: list[dict], desc: str,
-             quiet: bool, stops: tuple[type[BaseException], ...]) -> BaseException | None:
+             quiet: bool, stops: tuple[type[BaseException], ...], plugins: tuple[str, ...]) -> BaseException | None:
     """Fly the tasks numbered `todo`, appending each finished run to `records` and, with those already there, to
     PARTIAL; returns what stopped it early."""
     from mjdmc.apps.progress import Progress
@@ -549,7 +567,7 @@ def _collect(session, tasks: list[Task], todo: list[int], folder: Path, records:
     with open(folder / PARTIAL, "a", encoding="utf-8") as partial, \
             Progress(len(tasks), desc, "runs", quiet=quiet, initial=len(records), extra=safe_so_far) as bar:
         partial.write("".join(strict_json.dumps(record) + "\n" for record in records))
-        runs = session.run_all(fly, _Flown(tasks, todo))
+        runs = session.run_all(fly_job, _Flown(tasks, todo, plugins))
         try:
             for k, result in runs:
                 record = make_record(todo[k], tasks[todo[k]], result)
@@ -571,11 +589,15 @@ def _collect(session, tasks: list[Task], todo: list[int], folder: Path, records:
 def run_campaign(scenario: str | Path | None, seeds: str | Sequence[int], out: Path, jitter: float = START_JITTER,
                  duration: float | None = None, overrides: Sequence[str] = (), sweep: str | None = None,
                  backend: Backend = Backend(), command: str = "", quiet: bool = False,
-                 stops: tuple[type[BaseException], ...] = STOPS, resume: bool = False) -> Outcome:
+                 stops: tuple[type[BaseException], ...] = STOPS, resume: bool = False,
+                 plugins: Sequence[str] = ()) -> Outcome:
     """Fly `scenario` once per seed (and per sweep value `KEY=V1,V2,...`) on `backend` and write `out`
-    (module docstring).  Every input is checked before the first run (one-line ConfigError); a stop
-    (`stops`) keeps the finished runs (`Outcome.stopped`); `resume` continues the interrupted campaign in
-    `out` (`mjdmc.apps.campaign_resume`)."""
+    (module docstring), every worker with the plug-ins `plugins` (`mjdmc.apps.plugins`: activated here
+    first).  Every input is checked before the first run (one-line ConfigError); a stop (`stops`) keeps
+    the finished runs (`Outcome.stopped`); `resume` continues the interrupted campaign in `out`
+    (`mjdmc.apps.campaign_resume`)."""
+    from mjdmc.apps.plugins import activate
+
     seeds = parse_seeds(seeds) if isinstance(seeds, str) else seeds
     if duration is not None and not (math.isfinite(duration) and duration > 0):
         raise ConfigError(f"--duration: expected a positive number of seconds, got {duration}")
@@ -586,6 +608,9 @@ def run_campaign(scenario: str | Path | None, seeds: str | Sequence[int], out: P
         raise ConfigError("SCENARIO: expected a scenario file or a shipped name such as thesis/case2 (or --sweep "
                           "scenario=A,B,...)")
     backend.check()
+    plugins = activate(plugins)
+    if resume:
+        check_plugins(out, plugins)  # before the scenarios, whose names the plug-ins may define
     extra = [*overrides, *([] if duration is None else [f"duration={float(duration)!r}"])]
     tasks = []
     for value in values:
@@ -603,13 +628,13 @@ def run_campaign(scenario: str | Path | None, seeds: str | Sequence[int], out: P
                 "backend": backend.kind, "jobs": backend.concurrency, "ray_address": backend.address,
                 "seeds": [seeds[0], seeds[-1]], "seed_list": seeds_text(seeds), "jitter_m": float(jitter),
                 "duration_s": duration,
-                "overrides": list(overrides), "completion_tolerance_m": COMPLETION_TOLERANCE}
+                "overrides": list(overrides), "plugins": list(plugins), "completion_tolerance_m": COMPLETION_TOLERANCE}
 
     def finish(folder: Path, records: list[dict], stopped: BaseException | None, wall: float) -> dict:
         return write_campaign(folder, tasks, records, stopped, wall, settings, key, values)
 
     return execute(tasks, backend, out, sources, finish, desc=names[0] if len(names) == 1 else "campaign",
-                   quiet=quiet, stops=stops, resume=resume)
+                   quiet=quiet, stops=stops, resume=resume, plugins=plugins)
 
 
 def write_campaign(folder: Path, tasks: list[Task], records: list[dict], stopped: BaseException | None, wall: float,

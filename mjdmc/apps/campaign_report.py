@@ -50,10 +50,11 @@ from mjdmc.apps.campaign import (CLOSEST_LABEL, START_JITTER, STOPS, Outcome, Ta
                                  distribution_figure, execute, max_tilt, parse_seeds, rate_figure, safety_marks,
                                  seeded_runs, seeds_text, statistics, stopped_by, write_runs)
 from mjdmc.apps.campaign_backends import Backend
+from mjdmc.apps.campaign_resume import check_plugins
 from mjdmc.apps.output import atomic_output_dir, check_distinct, check_output_folder, write_json
 from mjdmc.errors import ConfigError, MjdmcError
 from mjdmc.resources import scenarios_dir
-from mjdmc.sim.plant import PLANTS
+from mjdmc.sim.plant import plant_names
 from mjdmc.toml_files import read_toml_file
 
 GRID_KEYS = {"title", "seeds", "jitter", "plants", "duration", "set", "scenarios", "methods"}
@@ -125,9 +126,10 @@ def load_grid(path: Path) -> Grid:
     if isinstance(jitter, bool) or not isinstance(jitter, (int, float)) or not math.isfinite(jitter) or jitter < 0:
         raise ConfigError(f"{path}: jitter: expected a number of metres >= 0, got {jitter!r}")
     plants = _strings(tree.get("plants", ["mujoco"]), f"{path}: plants")
-    bad = [p for p in plants if p not in PLANTS] or ([] if plants else ["none"])
+    registered = plant_names()
+    bad = [p for p in plants if p not in registered] or ([] if plants else ["none"])
     if bad:
-        raise ConfigError(f"{path}: plants: expected some of {PLANTS}, got {bad[0]!r}")
+        raise ConfigError(f"{path}: plants: expected some of the registered plants {registered}, got {bad[0]!r}")
     duration = tree.get("duration")
     if duration is not None and (isinstance(duration, bool) or not isinstance(duration, (int, float))
                                  or not math.isfinite(duration) or duration <= 0):
@@ -213,9 +215,16 @@ def _seeds(summary: dict) -> str:
 
 def run_report(grid_path: Path, out: Path, doc: Path | None = None, seeds: str | None = None,
                duration: float | None = None, backend: Backend = Backend(), command: str = "", quiet: bool = False,
-               stops: tuple[type[BaseException], ...] = STOPS, resume: bool = False) -> Outcome:
-    """Fly the grid (its seeds and duration, or these) on `backend`, write `out` and, when complete, `doc`;
-    `resume` continues the interrupted grid in `out` (`mjdmc.apps.campaign_resume`)."""
+               stops: tuple[type[BaseException], ...] = STOPS, resume: bool = False,
+               plugins: Sequence[str] = ()) -> Outcome:
+    """Fly the grid (its seeds and duration, or these) on `backend`, write `out` and, when complete, `doc`,
+    every worker with the plug-ins `plugins` (`mjdmc.apps.plugins`: activated here first); `resume`
+    continues the interrupted grid in `out` (`mjdmc.apps.campaign_resume`)."""
+    from mjdmc.apps.plugins import activate
+
+    plugins = activate(plugins)
+    if resume:
+        check_plugins(out, plugins)  # before the grid, whose names the plug-ins may define
     grid = load_grid(grid_path)
     if seeds is not None:
         grid = _replace(grid, seeds=parse_seeds(seeds))
@@ -229,10 +238,10 @@ def run_report(grid_path: Path, out: Path, doc: Path | None = None, seeds: str |
     protected = [grid.path, *grid.scenarios.values(), *([doc] if doc is not None else [])]
 
     def finish(folder: Path, records: list[dict], stopped: BaseException | None, wall: float) -> dict:
-        return write_report(folder, grid, tasks, records, stopped, wall, command, backend)
+        return write_report(folder, grid, tasks, records, stopped, wall, command, backend, plugins)
 
     outcome = execute(tasks, backend, out, protected, finish, desc=grid.path.stem, quiet=quiet, stops=stops,
-                      resume=resume)
+                      resume=resume, plugins=plugins)
     if doc is not None and outcome.stopped is None:
         write_doc(doc, figures, Path(out), outcome.summary)
     return outcome
@@ -253,7 +262,7 @@ def _cells(records: list[dict], keys: tuple[str, ...]) -> dict[tuple, list[dict]
 
 
 def write_report(folder: Path, grid: Grid, tasks: list[Task], records: list[dict], stopped: BaseException | None,
-                 wall: float, command: str, backend: Backend) -> dict:
+                 wall: float, command: str, backend: Backend, plugins: Sequence[str] = ()) -> dict:
     """runs.csv, runs.jsonl, summary.json, the figures and REPORT.md in `folder`; returns the summary."""
     from mjdmc.apps.bench import machine
 
@@ -266,7 +275,7 @@ def write_report(folder: Path, grid: Grid, tasks: list[Task], records: list[dict
                                                                          list(grid.plants).index(kv[0][1]), kv[0][2]))]
     summary = {"title": grid.title, "grid": str(grid.path), "command": command, "backend": backend.kind,
                "seeds": [grid.seeds[0], grid.seeds[-1]], "seed_list": seeds_text(grid.seeds), "jitter_m": grid.jitter,
-               "plants": list(grid.plants),
+               "plants": list(grid.plants), "plugins": list(plugins),
                "duration_s": grid.duration, "methods": {m: list(s) for m, s in grid.methods.items()},
                "pending": [{"kind": k, "name": n, "why": w} for k, n, w in grid.pending],
                "interrupted": stopped is not None, "stopped_by": stopped_by(stopped), "runs_planned": len(tasks),

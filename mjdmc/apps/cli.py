@@ -62,6 +62,16 @@ def _one_line(message: str) -> str:
     return str(message).replace("\r", "\\r").replace("\n", "\\n")
 
 
+#: the commands that fly or list what can be named: they load the plug-ins (`--plugin`, entry points) first
+PLUGGED = ("run", "reproduce", "bench", "list", "campaign", "campaign-report")
+
+
+def _plugin_option(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--plugin", dest="plugins", action="append", default=[], metavar="MODULE_OR_FILE",
+                        help="import a plug-in first, a .py file or a module name such as my_pkg.rules, which "
+                        "registers avoidance rules, controllers or plants (repeatable; docs/extending.md)")
+
+
 def _parser() -> argparse.ArgumentParser:
     from mjdmc import __version__
 
@@ -99,6 +109,7 @@ def _parser() -> argparse.ArgumentParser:
                      help="frames per second of --video (default one per control period: 20 at delta = 0.05 s)")
     run.add_argument("--video-size", metavar="WxH", help="frame size of --video in pixels (default 640x480)")
     run.add_argument("--quiet", action="store_true", help="no progress or summary")
+    _plugin_option(run)
     rep = command("reproduce", "fly every thesis scenario and write REPORT.md beside the thesis")
     rep.add_argument("--out", type=_path, default=Path("out") / "reproduction", help="output folder")
     rep.add_argument("--jobs", type=int, default=2, help="parallel processes")
@@ -110,11 +121,12 @@ def _parser() -> argparse.ArgumentParser:
                      help="extra runs per scenario with jittered starts, to measure robustness")
     rep.add_argument("--jitter", type=float, default=0.001, metavar="SIGMA",
                      help="their start offsets' standard deviation [m]")
-    rep.add_argument("--plants", nargs="+", default=["mujoco", "linear", "nonlinear"], metavar="PLANT",
-                     choices=["mujoco", "linear", "nonlinear"], help="fly on these plants: mujoco, linear, nonlinear")
+    rep.add_argument("--plants", nargs="+", metavar="PLANT", help="fly on these plants: some of mujoco and the "
+                     "thesis' models, linear and nonlinear (default all)")
     rep.add_argument("--doc", type=_path, metavar="PATH.md",
                      help="also write the report there, with figures copied beside it")
     rep.add_argument("--quiet", action="store_true", help="no progress")
+    _plugin_option(rep)
     bench = command("bench", "measure solver, controller and closed-loop speed (BENCHMARKS.md)")
     bench.add_argument("--quick", action="store_true", help="2 s runs, one repeat, 240 Hz only (under a minute)")
     bench.add_argument("--agents", type=int, nargs="+", metavar="N", help="team sizes (default 4 16 64)")
@@ -128,8 +140,10 @@ def _parser() -> argparse.ArgumentParser:
     bench.add_argument("--json", type=_path, default=Path("out") / "bench.json", help="results file")
     bench.add_argument("--markdown", type=_path, metavar="BENCHMARKS.md",
                        help="write the table between the bench markers of this file")
-    command("list", "the shipped scenarios, the avoidance rules, controllers and plants one can name, with "
-            "descriptions")
+    _plugin_option(bench)
+    listed = command("list", "the shipped scenarios, the avoidance rules, controllers and plants one can name, "
+                     "with descriptions")
+    _plugin_option(listed)
     camp = command("campaign", "fly a scenario once per seed (jittered starts) and write its success rates")
     camp.add_argument("scenario", type=_path, nargs="?", help="scenario file (TOML) or shipped name, e.g. "
                       "thesis/case2 (none with --sweep scenario=A,B)")
@@ -189,6 +203,7 @@ def _campaign_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--resume", action="store_true", help="continue the interrupted campaign in --out: fly "
                         "only the runs it has not finished (the same command: scenarios, seeds and settings)")
     parser.add_argument("--quiet", action="store_true", help="no progress or summary")
+    _plugin_option(parser)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -210,6 +225,10 @@ def main(argv: list[str] | None = None) -> int:
 
 def _command(args, argv) -> int:
     try:
+        if args.command in PLUGGED:  # before anything is read or created
+            from mjdmc.apps.plugins import activate
+
+            args.plugins = activate(args.plugins)
         if args.command == "run":
             return _run(args)
         if args.command == "reproduce":
@@ -367,7 +386,8 @@ def _reproduce(args) -> int:
     from mjdmc.apps.reproduce import failed_runs, reproduce
 
     results = reproduce(args.out, jobs=args.jobs, only=args.only, duration=args.duration, doc=args.doc,
-                        perturbed=args.perturbed, jitter=args.jitter, plants=tuple(args.plants), quiet=args.quiet)
+                        perturbed=args.perturbed, jitter=args.jitter, quiet=args.quiet, plugins=args.plugins,
+                        plants=tuple(args.plants) if args.plants is not None else None)
     failed = failed_runs(results)
     print(f"wrote {args.out}/REPORT.md ({len(results)} scenarios" + (f", {len(failed)} failed" if failed else "")
           + ")" + (f" and {args.doc}" if args.doc else ""))
@@ -410,13 +430,13 @@ def _campaign(args, argv) -> int:
             raise ConfigError("--sweep: expected one KEY=V1,V2,... (a grid of several keys: mjdmc campaign-report)")
         outcome = run_campaign(args.scenario, args.seeds, args.out, args.jitter, args.duration, args.overrides,
                                args.sweep[0] if args.sweep else None, backend, command, args.quiet,
-                               resume=args.resume)
+                               resume=args.resume, plugins=args.plugins)
         wrote = "runs.csv, runs.jsonl, summary.json, closest_approach.png" + (", safe_rate.png" if args.sweep else "")
     else:
         from mjdmc.apps.campaign_report import run_report
 
         outcome = run_report(args.grid, args.out, args.doc, args.seeds, args.duration, backend, command, args.quiet,
-                             resume=args.resume)
+                             resume=args.resume, plugins=args.plugins)
         wrote = "REPORT.md, runs.csv, runs.jsonl, summary.json, figures" + \
             (f" and {args.doc}" if args.doc and outcome.stopped is None else "")
     done = len(outcome.records)

@@ -1,5 +1,6 @@
-"""`mjdmc list`: the shipped scenarios (the thesis' first), avoidance rules, controllers and plants, one
-table per group, each name with its description, in natural order (box8 before box16)."""
+"""`mjdmc list`: the shipped scenarios (the thesis' first), avoidance rules, controllers and plants (with
+their capabilities), one table per group, each name with its description, in natural order (box8 before
+box16; the built-in plants first)."""
 
 from __future__ import annotations
 
@@ -14,9 +15,6 @@ from mjdmc.errors import ConfigError
 GENERATED_KINDS = {"circle": "antipodal swap on a circle", "sphere": "antipodal swap on a sphere",
                    "box": "random starts and goals in a box", "formation": "a change of formation",
                    "forest": "across an obstacle forest", "dense": "the density of Luis et al. (2020)"}
-PLANT_TEXT = {"mujoco": "MuJoCo rigid bodies with rotor thrusts, contacts and the ground (the default)",
-              "linear": "the thesis' linear model (3.27)-(3.30), no ground, no contacts",
-              "nonlinear": "the thesis' nonlinear model (3.26), no ground, no contacts"}
 NONE_TEXT = "no avoidance"
 
 
@@ -80,7 +78,7 @@ def listing(width: int | None = None) -> str:
     from mjdmc.control.protocol import controller_factory, controller_names
     from mjdmc.resources import scenarios_dir
     from mjdmc.scenario import load_scenario  # noqa: F401  (registers the built-in controller)
-    from mjdmc.sim.plant import PLANTS
+    from mjdmc.sim.plant import plant_capabilities, plant_factory, plant_names
 
     width = width or shutil.get_terminal_size((100, 24)).columns
     root = scenarios_dir()
@@ -97,6 +95,7 @@ def listing(width: int | None = None) -> str:
     controllers = [(name, _first_line(controller_factory(name).__doc__))
                    for name in sorted(controller_names(), key=natural_key)]
     parts.append(table("Controllers (--set controller=NAME):", controllers, ("NAME", "DESCRIPTION"), width))
-    plants = [(name, PLANT_TEXT.get(name, "")) for name in PLANTS]
-    parts.append(table("Plants (--set plant=NAME):", plants, ("NAME", "DESCRIPTION"), width))
+    plants = [(name, f"{_first_line(plant_factory(name).__doc__)} [{plant_capabilities(name).summary()}]".lstrip())
+              for name in plant_names()]
+    parts.append(table("Plants (--set plant=NAME):", plants, ("NAME", "DESCRIPTION [CAPABILITIES]"), width))
     return "\n\n".join(parts)

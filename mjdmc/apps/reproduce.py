@@ -4,7 +4,9 @@
 
 Runs `scenarios/thesis/*.toml` (or `--only NAME ...`) on the three plants
 (`--plants`, default all: MuJoCo and the thesis' own linear (3.27)-(3.30)
-and nonlinear (3.26) models, `mjdmc.sim.plant`), one process per run, each
+and nonlinear (3.26) models, `mjdmc.sim.plant`; a registered plant whose
+capabilities say `thesis_model` counts as one of the thesis' models beside
+them, `reproduction_plants`), one process per run, each
 writing its outputs and figures (`mjdmc run --plots`) to `OUT/runs/<name>/`
 (MuJoCo) or `OUT/runs/<plant>/<name>/` (the thesis' models); then
 `OUT/REPORT.md` with Table 6.2 beside ours, the safety results beside the
@@ -38,18 +40,32 @@ from mjdmc.apps.thesis_reference import REFERENCE, THESIS, ThesisValues
 from mjdmc.errors import ConfigError, MjdmcError
 from mjdmc.resources import scenarios_dir
 from mjdmc.sim.distances import pair_label
-from mjdmc.sim.plant import PLANTS
+from mjdmc.sim.plant import plant_capabilities, plant_names
 
 THESIS_DIR = scenarios_dir() / "thesis"
 CONSENSUS_MATCH = 0.10  # relative difference [-] within which a consensus time counts as reproduced
 DOC_FIGURES = ("trajectories_2d", "distances")
 PERTURBED_RUNS = 2  # runs per scenario with jittered starts (seeds 1, 2, ...)
 GRAPH_STUDIES = {"case2_spanning_tree", "case2_strongly_connected", "case2_5agents_a", "case2_5agents_b"}
-MODELS = tuple(p for p in PLANTS if p != "mujoco")  # the thesis' own models
+REFERENCE_PLANT = "mujoco"  # the plant the report sets beside the thesis, with the jittered runs
 PLANT_LABELS = {"mujoco": "MuJoCo", "linear": "linear", "nonlinear": "nonlinear"}
 TILT_FACTOR = 2.0  # a largest angle counts as the thesis' when within this factor of its quoted one
 
 
+
+
+def thesis_models() -> tuple[str, ...]:
+    """The registered plants that are the thesis' own models (`PlantCapabilities.thesis_model`)."""
+    return tuple(p for p in plant_names() if plant_capabilities(p).thesis_model)
+
+
+def reproduction_plants() -> tuple[str, ...]:
+    """The plants the reproduction flies and compares: REFERENCE_PLANT, then the thesis' models."""
+    return (REFERENCE_PLANT, *thesis_models())
+
+
+def _label(plant: str) -> str:
+    return PLANT_LABELS.get(plant, plant)
 
 
 def scenario_files(only: list[str] | None = None) -> list[Path]:
@@ -65,21 +81,25 @@ def scenario_files(only: list[str] | None = None) -> list[Path]:
 
 
 def run_folder(runs: Path, name: str, plant: str) -> Path:
-    """Where a scenario's outputs and figures go: `runs/<name>` on MuJoCo, `runs/<plant>/<name>` otherwise."""
-    return runs / name if plant == "mujoco" else runs / plant / name
+    """Where a scenario's outputs and figures go: `runs/<name>` on REFERENCE_PLANT, `runs/<plant>/<name>`
+    otherwise."""
+    return runs / name if plant == REFERENCE_PLANT else runs / plant / name
 
 
-def _fly(job: tuple[Path, Path, float | None, int, float, str]) -> dict:
+def _fly(job: tuple[Path, Path, float | None, int, float, str, tuple[str, ...]]) -> dict:
     """Worker: fly one scenario file on one plant (seed 0: as written, writing its outputs and figures;
-    seed > 0: with the start jitter, metrics only); return its metrics (or the error)."""
+    seed > 0: with the start jitter, metrics only), after activating the plug-ins; return its metrics (or
+    the error)."""
+    from mjdmc.apps.plugins import activate
     from mjdmc.apps.run_files import write_outputs
     from mjdmc.run import load_scenario, simulate
 
-    path, runs, duration, seed, jitter, plant = job
+    path, runs, duration, seed, jitter, plant, plugins = job
     overrides = [f"plant={plant}"] + ([] if duration is None else [f"duration={duration!r}"])
     if seed:
         overrides += [f"seed={seed}", f"start_jitter={jitter!r}"]
     try:
+        activate(plugins)
         result = simulate(load_scenario(path, overrides))
         if not seed:
             write_outputs(run_folder(runs, path.stem, plant), result, plots=True)
@@ -88,19 +108,26 @@ def _fly(job: tuple[Path, Path, float | None, int, float, str]) -> dict:
         return {"scenario": path.stem, "plant": plant, "seed": seed, "error": str(err)}
 
 
-def check_plants(plants: list[str] | tuple[str, ...]) -> tuple[str, ...]:
-    """The plants to fly, in the order of PLANTS; a one-line error for an unknown or empty choice."""
-    unknown = [p for p in plants if p not in PLANTS]
+def check_plants(plants: list[str] | tuple[str, ...] | None) -> tuple[str, ...]:
+    """The plants to fly (None: all), in the order of `reproduction_plants`; a one-line error for an unknown
+    or empty choice."""
+    allowed = reproduction_plants()
+    if plants is None:
+        return allowed
+    unknown = [p for p in plants if p not in allowed]
     if unknown or not plants:
-        raise ConfigError(f"--plants: expected some of {PLANTS}, got {unknown[0] if unknown else 'none'!r}")
-    return tuple(p for p in PLANTS if p in plants)
+        raise ConfigError(f"--plants: expected some of {', '.join(allowed)}, got "
+                          f"{unknown[0] if unknown else 'none'!r}")
+    return tuple(p for p in allowed if p in plants)
 
 
 def reproduce(out: Path, jobs: int = 2, only: list[str] | None = None, duration: float | None = None,
               doc: Path | None = None, perturbed: int = PERTURBED_RUNS, jitter: float = START_JITTER,
-              plants: tuple[str, ...] = PLANTS, quiet: bool = False) -> dict[str, dict[str, dict]]:
-    """Fly the thesis scenarios on `plants` in `jobs` processes, write `out/REPORT.md` (and `doc`);
-    returns the metrics, `{name: {plant: metrics}}`; progress on standard error unless `quiet`.
+              plants: tuple[str, ...] | None = None, quiet: bool = False,
+              plugins: tuple[str, ...] = ()) -> dict[str, dict[str, dict]]:
+    """Fly the thesis scenarios on `plants` (None: `reproduction_plants()`) in `jobs` processes, each with
+    the plug-ins `plugins` (`mjdmc.apps.plugins`), write `out/REPORT.md` (and `doc`); returns the metrics,
+    `{name: {plant: metrics}}`; progress on standard error unless `quiet`.
 
     Besides each scenario as written, `perturbed` MuJoCo runs with seeds 1.. and every start moved by a
     random x-y offset of standard deviation `jitter` [m] measure how robust its outcome is
@@ -113,14 +140,17 @@ def reproduce(out: Path, jobs: int = 2, only: list[str] | None = None, duration:
         raise ConfigError(f"--jitter: expected a positive number of metres, got {jitter}")
     if duration is not None and not duration > 0:
         raise ConfigError(f"--duration: expected a positive number of seconds, got {duration}")
+    from mjdmc.apps.plugins import activate
+
+    plugins = activate(plugins)
     plants = check_plants(plants)
     files = scenario_files(only)
     wall = time.perf_counter()
     with atomic_output_dir(out) as tmp:
         runs = tmp / "runs"
         runs.mkdir()
-        tasks = [(f, runs, duration, seed, jitter, plant) for f in files for plant in plants
-                 for seed in range(perturbed + 1 if plant == "mujoco" else 1)]
+        tasks = [(f, runs, duration, seed, jitter, plant, plugins) for f in files for plant in plants
+                 for seed in range(perturbed + 1 if plant == REFERENCE_PLANT else 1)]
         with ProcessPoolExecutor(min(jobs, len(tasks))) as pool, \
                 Progress(len(tasks), "reproduce", "runs", quiet=quiet) as progress:
             metrics = []
@@ -128,10 +158,10 @@ def reproduce(out: Path, jobs: int = 2, only: list[str] | None = None, duration:
                 metrics.append(m)
                 progress.update()
         results: dict[str, dict[str, dict]] = {f.stem: {} for f in files}
-        for (f, _, _, seed, _, plant), m in zip(tasks, metrics):
+        for (f, _, _, seed, _, plant, _), m in zip(tasks, metrics):
             if seed == 0:
-                results[f.stem][plant] = dict(m, perturbed=[]) if plant == "mujoco" else m
-        for (f, _, _, seed, _, plant), m in zip(tasks, metrics):
+                results[f.stem][plant] = dict(m, perturbed=[]) if plant == REFERENCE_PLANT else m
+        for (f, _, _, seed, _, plant, _), m in zip(tasks, metrics):
             if seed:
                 results[f.stem][plant]["perturbed"].append(m)
         header = _header(jobs, time.perf_counter() - wall, duration, only, perturbed, jitter, plants)
@@ -153,7 +183,7 @@ def write_doc(doc: Path, out: Path, results: dict[str, dict[str, dict]], header:
     figures = doc.parent / doc.stem
     with atomic_output_dir(figures) as tmp:
         for name in results:
-            source = run_folder(out / "runs", name, "mujoco")
+            source = run_folder(out / "runs", name, REFERENCE_PLANT)
             if (source / f"{DOC_FIGURES[0]}.png").exists():
                 (tmp / name).mkdir()
                 for fig in DOC_FIGURES:
@@ -163,12 +193,12 @@ def write_doc(doc: Path, out: Path, results: dict[str, dict[str, dict]], header:
 
 
 def _header(jobs: int, wall: float, duration: float | None, only: list[str] | None, perturbed: int,
-            jitter: float, plants: tuple[str, ...] = PLANTS) -> str:
+            jitter: float, plants: tuple[str, ...] | None = None) -> str:
     command = "mjdmc reproduce" + (f" --only {' '.join(only)}" if only else "") + \
         (f" --duration {duration:g}" if duration else "") + f" --jobs {jobs}" + \
         (f" --perturbed {perturbed}" if perturbed != PERTURBED_RUNS else "") + \
         (f" --jitter {jitter:g}" if jitter != START_JITTER else "") + \
-        (f" --plants {' '.join(plants)}" if tuple(plants) != PLANTS else "")
+        (f" --plants {' '.join(plants)}" if plants is not None and tuple(plants) != reproduction_plants() else "")
     from mjdmc.apps.bench import machine
 
     m = machine()
@@ -238,8 +268,8 @@ def report(results: dict[str, dict[str, dict]], header: str, figure_dir: str,
            figures: tuple[str, ...] = DOC_FIGURES) -> str:
     """REPORT.md: Table 6.2 and the safety table beside the thesis (MuJoCo), the three plants beside the
     thesis, the causes of differences, figures."""
-    ok = _flown(results, "mujoco")
-    plants = [p for p in PLANTS if any(p in r for r in results.values())]
+    ok = _flown(results, REFERENCE_PLANT)
+    plants = [p for p in reproduction_plants() if any(p in r for r in results.values())]
     lines = ["# Reproduction of the thesis in MuJoCo and on its own models", "", header, "",
              "Every scenario of `scenarios/thesis/` is flown in MuJoCo (2 ms physics, control every 0.05 s) and "
              "on the thesis' own models, the linear (3.27)–(3.30) (exact zero-order hold) and the nonlinear "
@@ -269,8 +299,8 @@ def report(results: dict[str, dict[str, dict]], header: str, figure_dir: str,
               "agent, green: closer than r_s to an obstacle's surface) and relative distances; every run folder "
               "also holds `trajectories_3d.png`, `inputs.png` and `angles.png`."
               + (" The runs on the thesis' models, with the same figures, are in "
-                 + ", ".join(f"`{figure_dir}/{p}/`" for p in plants if p != "mujoco") + "."
-                 if figure_dir == "runs" and len(plants) > ("mujoco" in plants) else ""), ""]
+                 + ", ".join(f"`{figure_dir}/{p}/`" for p in plants if p != REFERENCE_PLANT) + "."
+                 if figure_dir == "runs" and len(plants) > (REFERENCE_PLANT in plants) else ""), ""]
     for name in ok:
         lines += [f"### {name}", ""] + [f"![{name} {fig}]({figure_dir}/{name}/{fig}.png)" for fig in figures] + [""]
     return "\n".join(lines) + "\n"
@@ -284,7 +314,7 @@ def _items_table(results: dict[str, dict[str, dict]], plants: list[str]) -> list
     lines = ["", "## What the thesis reports, item by item", "",
              "The items of `mjdmc/apps/thesis_items.py` (docs/readings.md scores every reading of the thesis' "
              "open passages by the same items): yes = reproduced, no = not, — = not flown or failed.", "",
-             "| item | " + " | ".join(PLANT_LABELS[p] for p in plants) + " |", "|---|" + "---|" * len(plants)]
+             "| item | " + " | ".join(_label(p) for p in plants) + " |", "|---|" + "---|" * len(plants)]
     for name in names:
         cells = ["—" if scored[p][name][1] is None else ("yes" if scored[p][name][1] else "no") for p in plants]
         lines.append(f"| {name} | " + " | ".join(cells) + " |")
@@ -337,7 +367,7 @@ def _cells(by_plant: dict[str, dict], plants: list[str], value) -> str:
 
 def _three_plants_table(results: dict[str, dict[str, dict]], plants: list[str]) -> list[str]:
     """Every scenario on every plant flown, beside the thesis."""
-    order = " / ".join(PLANT_LABELS[p] for p in plants)
+    order = " / ".join(_label(p) for p in plants)
     lines = ["## Three plants: MuJoCo and the thesis' own models", "",
              f"Each cell: {order}. Closest pair and obstacle clearance at the physics rate; max tilt = the "
              "largest |roll| or |pitch|; lowest z = the lowest centre of mass (the thesis' models have no "
@@ -364,18 +394,18 @@ CAUSES = dict(REFERENCE["causes"])
 
 def _models(by_plant: dict[str, dict]) -> list[dict]:
     """The metrics of the thesis' models flown (without failed runs)."""
-    return [by_plant[p] for p in MODELS if p in by_plant and "error" not in by_plant[p]]
+    return [by_plant[p] for p in thesis_models() if p in by_plant and "error" not in by_plant[p]]
 
 
 def attribution(by_plant: dict[str, dict], reproduces) -> str:
     """What a difference between MuJoCo and the thesis rests on (a key of CAUSES), from whether each of the
     thesis' models flown, `reproduces(metrics)`, reproduces the thesis: "physics" only where every model does
     and no MuJoCo run with jittered starts does (else MuJoCo's difference is not robust: "sensitive")."""
-    models = {p: bool(reproduces(by_plant[p])) for p in MODELS if p in by_plant and "error" not in by_plant[p]}
+    models = {p: bool(reproduces(by_plant[p])) for p in thesis_models() if p in by_plant and "error" not in by_plant[p]}
     if not models:
         return "untested"
     if all(models.values()):
-        jittered = by_plant.get("mujoco", {}).get("perturbed", [])
+        jittered = by_plant.get(REFERENCE_PLANT, {}).get("perturbed", [])
         return "sensitive" if any(reproduces(r) for r in jittered if "error" not in r) else "physics"
     if not any(models.values()):
         return "controller"
@@ -409,9 +439,9 @@ def causes(results: dict[str, dict[str, dict]]) -> list[str]:
     """The differences the measured results show, each with its cause; every attribution to physics or to the
     controller comes from the three-plant comparison (`attribution`), every number from `results`."""
     out = []
-    mj = _flown(results, "mujoco")
-    plants = [p for p in PLANTS if any(p in r for r in results.values())]
-    labels = " / ".join(PLANT_LABELS[p] for p in plants)
+    mj = _flown(results, REFERENCE_PLANT)
+    plants = [p for p in reproduction_plants() if any(p in r for r in results.values())]
+    labels = " / ".join(_label(p) for p in plants)
 
     def per_plant(name: str, value) -> str:
         return _cells(results[name], plants, value)
@@ -512,7 +542,7 @@ def _baseline_cause(results: dict[str, dict[str, dict]], plants: list[str], labe
             f"{_cells(by_plant, plants, pair(q14))} m, closest approach at "
             f"{_cells(by_plant, plants, lambda m: _f(m['min_pair_time_s'], 1))} s (thesis 0.0573 m and 0.6462 m "
             f"between {lo:g} and {hi:g} s).")
-    mj = by_plant["mujoco"]
+    mj = by_plant[REFERENCE_PLANT]
     models = _models(by_plant)
     closest = mj["pair_min_distance_m"].get(q23)
     if mj["quad_contacts"] and models and closest is not None and all(
@@ -531,7 +561,7 @@ def _case_cause(results: dict[str, dict[str, dict]], name: str, reading: str, pl
     each of the two attributed by the three plants."""
     by_plant = results[name]
     r = ref(name)
-    mj = by_plant["mujoco"]
+    mj = by_plant[REFERENCE_PLANT]
     clearance = (f", obstacle clearance {_cells(by_plant, plants, lambda m: _f(m['min_obstacle_clearance_m']))} m"
                  if mj["min_obstacle_clearance_m"] is not None else "")
     text = (f"Case {name[len('case'):]}, {labels}: "
@@ -550,10 +580,10 @@ def _case_cause(results: dict[str, dict[str, dict]], name: str, reading: str, pl
         found.append(cause)
         text += f" Consensus: cause — {CAUSES[cause]}."
         if cause == "physics" and name == "case1":
-            sunk = _cells({p: m for p, m in by_plant.items() if p != "mujoco"},
-                          [p for p in plants if p != "mujoco"], lambda m: _f(m.get("min_altitude_m")))
+            sunk = _cells({p: m for p, m in by_plant.items() if p in thesis_models()},
+                          [p for p in plants if p in thesis_models()], lambda m: _f(m.get("min_altitude_m")))
             text += (f" {reading}: the thesis' models have no ground and let the agents sink below it (to z = "
-                     f"{sunk} m on the {' / '.join(p for p in plants if p != 'mujoco')} model), after which the team "
+                     f"{sunk} m on the {' / '.join(p for p in plants if p in thesis_models())} model), after which the team "
                      "reaches consensus; in MuJoCo they stand on the ground.")
     if "controller" in found:
         text += f" The reading involved: {reading}."

@@ -23,17 +23,19 @@ from mjdmc.plant.actuation import euler_to_body_dot
 from mjdmc.plant.mixer import Mixer
 from mjdmc.plant.quad import QuadParams
 from mjdmc.plant.state import AgentStates, body_rates_to_euler_rates
+from mjdmc.sim.plant import plant_capabilities
 
 ACTIONS = ("axis", "rotor")
 
 
 def check_action(kind: str, plant: str) -> str:
-    """`kind` if it is an action kind that the plant `plant` can take; else a one-line ConfigError."""
+    """`kind` if it is an action kind that the registered plant `plant` can take (`rotor`: one with
+    `PlantCapabilities.rotors`); else a one-line ConfigError."""
     if kind not in ACTIONS:
         raise ConfigError(f"action: expected one of {ACTIONS}, got {kind!r:.40}")
-    if kind == "rotor" and plant != "mujoco":
-        raise ConfigError(f"action: 'rotor' drives MuJoCo's rotors, and plant = {plant!r} has none (the thesis' "
-                          f"models take axis inputs); use action='axis' or plant = 'mujoco'")
+    if kind == "rotor" and not plant_capabilities(plant).rotors:
+        raise ConfigError(f"action: 'rotor' drives the plant's rotors, and plant = {plant!r} has none (it takes "
+                          f"axis inputs); use action='axis' or plant = 'mujoco'")
     return kind
 
 

@@ -37,7 +37,7 @@ from mjdmc.run import TelemetryLog
 from mjdmc.scenario import Scenario, load_scenario
 from mjdmc.sim.loop import Trajectory, whole_periods
 from mjdmc.sim.metrics import flipped_agents, formation_error, summarise
-from mjdmc.sim.plant import make_plant
+from mjdmc.sim.plant import make_plant, plant_capabilities
 
 FLIP_ANGLE = np.pi / 2  # [rad] |roll| or |pitch| beyond it: the body turned upside down
 STATE_SIZE = 12  # per agent in `state()`: position, velocity, Euler angles, their rates
@@ -92,7 +92,7 @@ class MjdmcParallelEnv(ParallelEnv):
         self.formation_offsets = scenario.formation.slot_offsets(n)
         self.altitudes = scenario.formation.altitudes(n)
         self._index = {name: i for i, name in enumerate(self.team_agents)}
-        obs_space = {a: self.layout.space(wrapped_angles=scenario.plant == "mujoco") for a in self.possible_agents}
+        obs_space = {a: self.layout.space(wrapped_angles=plant_capabilities(scenario.plant).wrapped_angles) for a in self.possible_agents}
         act_space = {a: action_space(self.action_kind, scenario.control.limits, self.quad)
                      for a in self.possible_agents}
         self.observation_spaces, self.action_spaces = obs_space, act_space

@@ -66,6 +66,7 @@ import numpy as np
 
 from mjdmc.errors import ConfigError
 from mjdmc.plant.scene import Scene
+from mjdmc.sim.plant import plant_capabilities
 from mjdmc.lazy import lazy_module
 
 mujoco = lazy_module("mujoco")
@@ -109,18 +110,23 @@ class AeroConfig:
         return self.air or self.ground_effect or self.downwash
 
     def validate(self, plant: str) -> None:
-        """One-line `ConfigError` naming `physics.<key>`."""
+        """One-line `ConfigError` naming `physics.<key>`, also when the registered plant `plant` cannot fly
+        what is asked (`PlantCapabilities.air`, and `ground` for the ground effect)."""
         if len(self.wind) != 3 or not all(np.isfinite(self.wind)):
             raise ConfigError(f"physics.wind: expected [vx, vy, vz] in m/s, got {list(self.wind)}")
         if not (np.isfinite(self.gust) and self.gust >= 0):
             raise ConfigError(f"physics.gust: expected a number >= 0 [m/s], got {self.gust}")
         if not (np.isfinite(self.gust_time) and self.gust_time > 0):
             raise ConfigError(f"physics.gust_time: expected a positive number of seconds, got {self.gust_time}")
-        if self.enabled and plant != "mujoco":
-            key = next(k for k, on in (("wind", any(self.wind)), ("gust", self.gust > 0), ("drag", self.drag),
-                                       ("ground_effect", self.ground_effect), ("downwash", self.downwash)) if on)
-            raise ConfigError(f"physics.{key}: needs plant = \"mujoco\" (the thesis' {plant} model has no air, rotors "
-                              f"or ground), got plant = {plant!r}")
+        can = plant_capabilities(plant)
+        asked = (("wind", any(self.wind), can.air), ("gust", self.gust > 0, can.air), ("drag", self.drag, can.air),
+                 ("ground_effect", self.ground_effect, can.air and can.ground),
+                 ("downwash", self.downwash, can.air))
+        missing = next((key for key, on, flown in asked if on and not flown), None)
+        if missing is not None:
+            what = "air and a ground" if missing == "ground_effect" else "air"
+            raise ConfigError(f"physics.{missing}: needs plant = \"mujoco\" or another plant with {what}, got "
+                              f"plant = {plant!r}, which has none")
 
 
 def quat_matrices(quat: np.ndarray) -> np.ndarray:

@@ -41,6 +41,7 @@ from mjdmc.plant.rotors import ThrustAxes
 from mjdmc.plant.scene import Scene
 from mjdmc.plant.state import AgentStates, quat_to_euler
 from mjdmc.sim.loop import whole_periods
+from mjdmc.sim.plant import plant_capabilities
 from mjdmc.lazy import lazy_module
 
 mujoco = lazy_module("mujoco")
@@ -196,10 +197,11 @@ class StateSensing:
 
 
 def make_sensing(config: SensingConfig | None, plant, sample_time: float, seed: int) -> StateSensing | None:
-    """The sensing layer of a scenario flown on `plant` (None: the controller reads the exact state)."""
+    """The sensing layer of a scenario flown on `plant` (None: the controller reads the exact state): the
+    sensor model its registered capabilities name (`PlantCapabilities.sensors`)."""
     if config is None:
         return None
     gravity = plant.scene.quad.gravity
-    sensors = MujocoSensors(plant.scene, plant.thrust_axes) if plant.kind == "mujoco" else \
-        ModelSensors(sample_time, gravity)
+    sensors = MujocoSensors(plant.scene, plant.thrust_axes) if plant_capabilities(plant.kind).sensors == "mujoco" \
+        else ModelSensors(sample_time, gravity)
     return StateSensing(config, sensors, sample_time, gravity, seed)
