@@ -3,7 +3,9 @@
 
 Exit codes (docs/cli.md): 0 success, 2 bad input (one line naming the field,
 before any simulation), 1 runtime failure, 130 / 143 interrupted by SIGINT /
-SIGTERM (partial outputs removed; a campaign keeps its finished runs).
+SIGTERM (partial outputs removed; a campaign keeps its finished runs).  The commands that fly or list
+(PLUGGED) import their plug-ins first: the entry points of `mjdmc.plugins`, then every `--plugin`
+(`mjdmc.apps.plugins`).
 """
 
 from __future__ import annotations
