@@ -85,7 +85,8 @@ def _file_module(path: Path, where: str) -> ModuleType:
             return module
     name = path.stem
     if not name.isidentifier() or name in sys.modules:
-        name = f"mjdmc_plugin_{re.sub(r'[^0-9A-Za-z_]', '_', name)}_{hashlib.sha256(str(path).encode()).hexdigest()[:8]}"
+        digest = hashlib.sha256(str(path).encode()).hexdigest()[:8]
+        name = f"mjdmc_plugin_{re.sub(r'[^0-9A-Za-z_]', '_', name)}_{digest}"
     spec = importlib.util.spec_from_file_location(name, path)
     if spec is None or spec.loader is None:
         raise ConfigError(f"{where}: expected a Python file (.py), got one Python cannot import")

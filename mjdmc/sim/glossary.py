@@ -13,7 +13,8 @@ from __future__ import annotations
 #: key: (unit, meaning); a nested table's fields are described with it
 METRICS: dict[str, tuple[str, str]] = {
     "scenario": ("-", "the scenario's `name`"),
-    "plant": ("-", "what flew it: `mujoco`, or the thesis' `linear` or `nonlinear` model (docs/plant.md)"),
+    "plant": ("-", "what flew it: `mujoco`, the thesis' `linear` or `nonlinear` model, or another registered plant "
+                   "(docs/plant.md)"),
     "n_agents": ("-", "agents in the team"),
     "duration_s": ("s", "simulated time flown (whole control periods)"),
     "consensus_tolerance_m": ("m", "the formation error under which the formation counts as formed (0.05)"),
