@@ -51,8 +51,9 @@ class Fault:
         return self.agent - 1
 
 
-def validate_faults(faults: tuple[Fault, ...], n_agents: int, plant: str) -> None:
-    """One-line `ConfigError` naming `faults.<k>.<key>` unless every fault can be applied."""
+def validate_faults(faults: tuple[Fault, ...], n_agents: int, plant: str, *, rotors: bool) -> None:
+    """One-line `ConfigError` naming `faults.<k>.<key>` unless every fault can be applied on the plant named
+    `plant`, which has rotors a `motor_out` fault can stop if `rotors` (`PlantCapabilities.rotors`)."""
     seen: set[tuple[int, str]] = set()
     for k, fault in enumerate(faults, start=1):
         where = f"faults.{k}"
@@ -60,9 +61,9 @@ def validate_faults(faults: tuple[Fault, ...], n_agents: int, plant: str) -> Non
                 or not 1 <= fault.agent <= n_agents:
             raise ConfigError(f"{where}.agent: expected an agent number 1..{n_agents}, got {fault.agent!r}")
         check_fields(fault, where)
-        if fault.kind == "motor_out" and plant != "mujoco":
-            raise ConfigError(f"{where}.kind: \"motor_out\" needs plant = \"mujoco\" (the thesis' {plant} model has "
-                              f"no rotors), got plant = {plant!r}")
+        if fault.kind == "motor_out" and not rotors:
+            raise ConfigError(f"{where}.kind: \"motor_out\" needs plant = \"mujoco\" or another plant with rotors, got "
+                              f"plant = {plant!r}, which has none")
         if (fault.agent, fault.kind) in seen:
             raise ConfigError(f"{where}: agent {fault.agent} already has a {fault.kind!r} fault (expected each kind "
                               f"once per agent)")

@@ -56,7 +56,7 @@ from mjdmc.settings import (INTEGER, MATRIX, NUMBER, STRING, TABLE, VECTOR4, Key
                             from_table, markdown_rows, setting, table)
 from mjdmc.sim.aerodynamics import AeroConfig
 from mjdmc.sim.loop import whole_periods
-from mjdmc.sim.plant import PLANTS
+from mjdmc.sim.plant import plant_capabilities
 from mjdmc.sim.sensing import SensingConfig
 from mjdmc.toml_files import MAX_NESTING, check_nesting, read_toml_file, text_nesting
 
@@ -86,7 +86,7 @@ class Scenario:
             every start (numpy's default_rng(seed)); 0 flies the starts as
             written.  Used to measure how sensitive an outcome is.
         plant: what flies: "mujoco" (rigid bodies), "linear" (3.27)-(3.30)
-            or "nonlinear" (3.26) (`mjdmc.sim.plant`).
+            or "nonlinear" (3.26), or another registered plant (`mjdmc.sim.plant`).
         sensing: the sensors and estimator between the plant and the controller
             (`mjdmc.sim.sensing`); None: the controller reads the exact state.
         communication: the DMC team's radio (`mjdmc.control.multiagent.channel`).
@@ -526,8 +526,7 @@ def scenario_from_tree(tree: dict) -> Scenario:
     altitudes(n, formation.altitude, formation.altitude_step)
     avoidance = from_table(AvoidanceConfig, tree.get("avoidance", {}))
     avoidance.validate(n)
-    if scenario.plant not in PLANTS:
-        raise ConfigError(f"plant: expected one of {PLANTS}, got {scenario.plant!r}")
+    plant_capabilities(scenario.plant)  # validates the name against the registered plants
     sensing, communication, faults, aero = _realism(tree, n, control.sample_time, scenario.plant)
     obstacles = tuple(from_table(Obstacle, o) for o in tree.get("obstacles", []))
     params = controller_params(scenario.controller, tree.get(PARAMS_KEY, {}), n)
@@ -548,5 +547,5 @@ def _realism(tree: dict, n_agents: int, sample_time: float,
     communication = from_table(CommunicationConfig, tree.get("communication", {}))
     communication.validate(sample_time)
     faults = tuple(from_table(Fault, f) for f in tree.get("faults", []))
-    validate_faults(faults, n_agents, plant)
+    validate_faults(faults, n_agents, plant, rotors=plant_capabilities(plant).rotors)
     return sensing, communication, faults, aero

@@ -117,3 +117,17 @@ def test_an_unknown_suite_is_one_line(tmp_path, capsys):
     assert main(["arena", str(tmp_path / "nothing"), "--methods", "none", "--seeds", "1",
                  "--out", str(tmp_path / "o")]) == 2
     assert "SUITE: expected a shipped suite (standard)" in capsys.readouterr().err
+
+
+def test_a_plugins_method_flies_beside_the_others_on_the_workers(suite, tmp_path):
+    """The example rule "midplane" registered by --plugin, flown by a worker process (which imports it)."""
+    from pathlib import Path
+
+    example = Path(__file__).resolve().parents[1] / "examples" / "custom_avoidance.py"
+    out = tmp_path / "out"
+    assert main(["arena", str(suite), "--methods", "none,midplane", "--seeds", "1", "--jobs", "1", "--plugin",
+                 str(example), "--out", str(out), "--quiet"]) == 0
+    board = json.loads((out / "leaderboard.json").read_text())
+    mid = [r for r in board["rows"] if r["method"] == "midplane"]
+    assert len(mid) == 2 and all(r["applies"] and r["runs"] == 1 and r["failed_runs"] == 0 for r in mid)
+    assert board["plugins"] and board["plugins"][0].endswith("custom_avoidance.py")

@@ -5,7 +5,8 @@
 SUITE is a shipped suite (`standard`: the scenarios of `scenarios/arena/`), a folder of scenario
 files, or a glob.  Every method is flown on every scenario of the suite where it applies, over the
 seeds, on the campaign machinery (`mjdmc.apps.campaign`: local processes or Ray, resumable with
-`--resume`, interrupt-safe; the same definitions of safe, completed and failed).  A method is a
+`--resume`, interrupt-safe; the same definitions of safe, completed and failed), every worker with
+the command's `--plugin` plug-ins, so that a user's method flies beside the others.  A method is a
 registered avoidance rule (flown as `avoidance.method = NAME` by the scenario's controller, the DMC
 team) or a registered controller (`controller = NAME`, `avoidance.method = "none"`); a name that is
 both is the rule.  A method *applies* to a scenario when the scenario loads with it (e.g. the
@@ -124,9 +125,10 @@ def arena_tasks(files: dict[str, Path], methods: Sequence[str], seeds: Sequence[
 def run_arena(suite: str, methods: str | Sequence[str], seeds: str | Sequence[int], out: Path,
               jitter: float = START_JITTER, duration: float | None = None, backend: Backend = Backend(),
               command: str = "", quiet: bool = False, stops: tuple[type[BaseException], ...] = STOPS,
-              resume: bool = False) -> Outcome:
+              resume: bool = False, plugins: Sequence[str] = ()) -> Outcome:
     """Fly every method of `methods` on every scenario of `suite` where it applies, over `seeds`, on
-    `backend`, into `out` (module docstring)."""
+    `backend`, into `out` (module docstring); every worker imports the plug-ins `plugins` first (ids,
+    `mjdmc.apps.plugins.plugin_id`: activated in this process already)."""
     files = suite_files(suite)
     names = parse_methods(methods) if isinstance(methods, str) else [*methods]
     seed_list = parse_seeds(seeds) if isinstance(seeds, str) else list(seeds)
@@ -137,10 +139,10 @@ def run_arena(suite: str, methods: str | Sequence[str], seeds: str | Sequence[in
 
     def finish(folder: Path, records: list[dict], stopped: BaseException | None, wall: float) -> dict:
         return write_arena(folder, suite, names, seed_list, jitter, cells, tasks, records, stopped, wall, command,
-                           backend)
+                           backend, plugins)
 
     return execute(tasks, backend, out, list(files.values()), finish, desc=f"arena {suite}", quiet=quiet,
-                   stops=stops, resume=resume)
+                   stops=stops, resume=resume, plugins=plugins)
 
 
 def _median(values: list[float]) -> float | None:
@@ -173,7 +175,7 @@ def leaderboard_row(cell: Cell, records: list[dict]) -> dict:
 
 def write_arena(folder: Path, suite: str, methods: list[str], seeds: list[int], jitter: float, cells: list[Cell],
                 tasks: list[Task], records: list[dict], stopped: BaseException | None, wall: float, command: str,
-                backend: Backend) -> dict:
+                backend: Backend, plugins: Sequence[str] = ()) -> dict:
     """The campaign's files, leaderboard.json, leaderboard.md and the figures in `folder`; returns the summary."""
     from mjdmc.apps.bench import machine
 
@@ -184,7 +186,7 @@ def write_arena(folder: Path, suite: str, methods: list[str], seeds: list[int], 
     rows = [leaderboard_row(c, by_cell.get((c.scenario, c.method), [])) for c in cells]
     rows = [r for r in rows if not r["applies"] or r["runs"]]  # an interrupted arena: the cells flown
     board = {"suite": suite, "methods": methods, "seeds": seeds_text(seeds), "jitter_m": jitter,
-             "command": command, "backend": backend.kind, "interrupted": stopped is not None,
+             "command": command, "backend": backend.kind, "plugins": list(plugins), "interrupted": stopped is not None,
              "stopped_by": stopped_by(stopped), "runs_planned": len(tasks), "runs": len(records),
              "wall_time_s": wall, "machine": machine(), "rows": rows}
     write_json(folder / "leaderboard.json", board)

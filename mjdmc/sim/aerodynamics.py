@@ -67,6 +67,7 @@ import numpy as np
 from mjdmc.errors import ConfigError
 from mjdmc.settings import BOOLEAN, NUMBER, VECTOR3, check_fields, setting
 from mjdmc.plant.scene import Scene
+from mjdmc.sim.plant import plant_capabilities
 from mjdmc.lazy import lazy_module
 
 mujoco = lazy_module("mujoco")
@@ -112,15 +113,20 @@ class AeroConfig:
         return self.air or self.ground_effect or self.downwash
 
     def validate(self, plant: str) -> None:
-        """One-line `ConfigError` naming `physics.<key>`."""
+        """One-line `ConfigError` naming `physics.<key>`, also when the registered plant `plant` cannot fly
+        what is asked (`PlantCapabilities.air`, and `ground` for the ground effect)."""
         if len(self.wind) != 3 or not all(np.isfinite(self.wind)):
             raise ConfigError(f"physics.wind: expected [vx, vy, vz] in m/s, got {list(self.wind)}")
         check_fields(self, "physics")
-        if self.enabled and plant != "mujoco":
-            key = next(k for k, on in (("wind", any(self.wind)), ("gust", self.gust > 0), ("drag", self.drag),
-                                       ("ground_effect", self.ground_effect), ("downwash", self.downwash)) if on)
-            raise ConfigError(f"physics.{key}: needs plant = \"mujoco\" (the thesis' {plant} model has no air, rotors "
-                              f"or ground), got plant = {plant!r}")
+        can = plant_capabilities(plant)
+        asked = (("wind", any(self.wind), can.air), ("gust", self.gust > 0, can.air), ("drag", self.drag, can.air),
+                 ("ground_effect", self.ground_effect, can.air and can.ground),
+                 ("downwash", self.downwash, can.air))
+        missing = next((key for key, on, flown in asked if on and not flown), None)
+        if missing is not None:
+            what = "air and a ground" if missing == "ground_effect" else "air"
+            raise ConfigError(f"physics.{missing}: needs plant = \"mujoco\" or another plant with {what}, got "
+                              f"plant = {plant!r}, which has none")
 
 
 def quat_matrices(quat: np.ndarray) -> np.ndarray:
