@@ -1,6 +1,7 @@
 """The three plants: MuJoCo and the thesis' own models (3.26) and (3.27)-(3.30) (`mjdmc.sim.plant`)."""
 
 import json
+import re
 from pathlib import Path
 
 import numpy as np
@@ -131,8 +132,10 @@ def test_bad_plant_exits_2_with_one_line_naming_the_key(tmp_path, capsys):
     out = tmp_path / "out"
     assert main(["run", str(THESIS / "case2.toml"), "--set", "plant=rigid", "--out", str(out), "--quiet"]) == 2
     err = capsys.readouterr().err.strip()
-    assert err == "mjdmc: error: plant: expected one of the registered plants ['linear', 'mujoco', 'nonlinear'], got " \
-        "'rigid'"
+    # the registered plants: the three built-in ones, and those a plug-in test of this process registered
+    assert re.fullmatch(r"mjdmc: error: plant: expected one of the registered plants \[('\w+', )*'\w+'\], got 'rigid'",
+                        err), err
+    assert all(f"'{name}'" in err for name in ("linear", "mujoco", "nonlinear"))
     assert not out.exists()
 
 
