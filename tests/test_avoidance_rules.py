@@ -199,7 +199,7 @@ def test_a_row_that_couples_axes_makes_one_problem_over_x_y_z():
 
 
 @pytest.mark.parametrize("config, message", [
-    (AvoidanceConfig("case5"), r"avoidance.method: expected one of the registered avoidance rules \['none', 'case1'"),
+    (AvoidanceConfig("case5"), r"avoidance.method: expected one of the registered avoidance rules \['none', 'bvc', 'case1'"),
     (case(2, distance=1.0), r"avoidance.distance: expected r_a > 2 r_s = 1.5, got 1.0"),
     (case(2, directions=("x", "w")), "avoidance.directions: expected each of"),
     (case(3, distance=5.0, evasion=(1, 0)), r"avoidance.evasion: expected \+1 or -1, got 0"),

@@ -32,7 +32,7 @@ def test_list_names_what_a_scenario_can_name_in_tables_with_descriptions_in_natu
                                                                "Avoidance rules", "Controllers", "Plants"))
     assert thesis[0] == "NAME" and "thesis/case2" in thesis and "thesis/case4_baseline" in thesis
     assert swarm.index("swarm/box8") < swarm.index("swarm/box16") < swarm.index("swarm/box32")
-    assert rules[1:3] == ["none", "case1"] and "separating" in rules and "dmc" in controllers
+    assert rules[1:4] == ["none", "bvc", "case1"] and "separating" in rules and "dmc" in controllers
     assert plants[1:] == ["mujoco", "linear", "nonlinear"]
     case2 = next(line for line in out.splitlines() if line.split()[:1] == ["thesis/case2"])
     assert case2.split()[1:4] == ["4", "200", "s"] and "Case 2 (Algorithm 2)" in case2

@@ -1,0 +1,79 @@
+"""Buffered Voronoi cells as a baseline (`[avoidance] method = "bvc"`).
+
+After Zhou, Wang, Bandyopadhyay and Schwager, "Fast, on-line collision
+avoidance for dynamic vehicles using buffered Voronoi cells", IEEE Robotics
+and Automation Letters 2(2), 2017, pp. 1047-1054.  Not the thesis' method,
+nor ours: the field's baseline, flown in this testbed (docs/arena.md).
+
+Agent i's buffered Voronoi cell, from its position p_i and the positions
+p_j of the neighbours it hears, is the intersection of the half-spaces
+
+    n_ij . y <= n_ij . (p_i + p_j) / 2 - r_s,   n_ij = (p_j - p_i) / |p_j - p_i|
+
+(the Voronoi cell shrunk by the safety radius r_s, plus `margin`); its DMC
+keeps its predicted positions y_hat_i(t + k delta) in the cell over the
+horizon (the paper's MPC reading: every step of the horizon in the cell of
+now), at every step (`steps` = 0) or the first K, sampled at growing
+spacing (`step_growth`).  If j keeps to its own cell, the two stay at least
+2 r_s apart.  A sphere obstacle (centre c, radius R; a moving one at its
+measured centre) takes no share: the cell's face is the tangent plane of
+the sphere nearest the agent, shifted by r_s + margin,
+n . y <= n . c - R - r_s - margin with n = (c - p_i) / |c - p_i|.
+Positions only: the rule needs neither velocities nor plans.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from mjdmc.control.avoidance.baselines.common import (BASELINE_SETTINGS, Param, check_params, half_space_rows,
+                                                      obstacle_pairs, read_params)
+from mjdmc.control.avoidance.rules import Knowledge, OutputRows, RuleContext, register_avoidance_rule, sampled_steps
+
+#: the parameters (`[avoidance.params]`) and their defaults (docs/arena.md)
+PARAMS = {
+    "margin": Param(0.0, 0.0, unit="metres"),
+    "steps": Param(0, 0, integer=True, unit="an integer (0: the whole horizon)"),
+    "step_growth": Param(0.2, 0.0, unit="a number"),
+}
+
+
+def check_bvc(config, n_agents: int) -> None:
+    """One-line `ConfigError` naming `avoidance.params.<key>` for a parameter the cells cannot use."""
+    check_params(config, PARAMS)
+
+
+def cell_faces(position: np.ndarray, other: np.ndarray, buffer: float | np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(n (E, 3), lower (E,)): the faces of E agents' buffered cells against E others (positions (E, 3) [m]),
+    as n . y >= lower with n = (p_i - p_j) / |p_i - p_j| pointing into i's cell and lower = n . (p_i + p_j) / 2
+    + buffer [m]."""
+    gap = position - other
+    normal = gap / np.maximum(np.linalg.norm(gap, axis=1), 1e-12)[:, None]  # (coinciding agents: no face)
+    return normal, np.sum(normal * (position + other), axis=1) / 2 + buffer
+
+
+class Bvc:
+    """Baseline (Zhou et al. 2017): the buffered Voronoi cell of the positions now, as rows on the DMC's prediction."""
+
+    wants_predictions = False
+
+    def __init__(self, config, context: RuleContext):
+        p = read_params(config, PARAMS)
+        self.r_s, self.range, self.margin = config.safety_radius, config.sensing_range, float(p["margin"])
+        window = int(p["steps"]) or context.horizon
+        self.steps = sampled_steps(min(window, context.horizon), float(p["step_growth"]))
+
+    def rows(self, knowledge: Knowledge) -> OutputRows:
+        inbox, position = knowledge.inbox, knowledge.position
+        a = inbox.receiver
+        normal, lower = cell_faces(position[a], inbox.position, self.r_s + self.margin)
+        b, center, _, radius, _ = obstacle_pairs(knowledge, self.range)
+        gap = position[b] - center
+        facing = gap / np.maximum(np.linalg.norm(gap, axis=1), 1e-12)[:, None]
+        agent = np.concatenate([a, b])
+        normal = np.concatenate([normal, facing])
+        lower = np.concatenate([lower, np.sum(facing * center, axis=1) + radius + self.r_s + self.margin])
+        return half_space_rows(agent, normal, np.repeat(lower[:, None], len(self.steps), axis=1), self.steps)
+
+
+register_avoidance_rule("bvc", Bvc, validate=check_bvc, defaults=BASELINE_SETTINGS)
