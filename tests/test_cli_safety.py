@@ -423,7 +423,7 @@ def test_non_utf8_scenario_and_folder_name_scenario(user, capsys, no_simulation)
 @pytest.mark.parametrize("argv, key", [
     (["run"], "the following arguments are required: scenario (see mjdmc run --help)"),
     (["run", CASE2, "--bogus"], "unrecognized arguments: --bogus"),
-    (["frob"], "COMMAND: expected one of run, reproduce, bench, list, campaign, campaign-report, generate, got 'frob'"),
+    (["frob"], "COMMAND: expected one of run, reproduce, bench, list, campaign, campaign-report, arena, generate, got 'frob'"),
     ([], "the following arguments are required: COMMAND"),
     (["bench", "--agents", "x"], "argument --agents: invalid int value: 'x'"),
 ])

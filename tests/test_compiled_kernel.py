@@ -249,6 +249,36 @@ def test_the_lp_stops_at_zero_relaxation_on_a_degenerate_problem_from_flight():
     assert np.maximum(low - C @ x, C @ x - high)[rows].max() <= s + 1e-12  # (NumPy sums in another order)
 
 
+def _highs_least_relaxation(A, b, low, up):
+    """min s: A x + s >= b, low <= x <= up, s >= 0, by SciPy's HiGHS (the independent reference)."""
+    from scipy.optimize import linprog
+
+    n = A.shape[1]
+    cost = np.zeros(n + 1)
+    cost[-1] = 1.0
+    res = linprog(cost, A_ub=-np.hstack([A, np.ones((len(b), 1))]), b_ub=-b, bounds=[*zip(low, up), (0, None)],
+                  method="highs")
+    assert res.status == 0
+    return res.fun
+
+
+def test_the_lp_reaches_highs_optimum_on_rows_with_tiny_coefficients_and_long_steps():
+    """A relaxation LP recorded in flight (ORCA's rows one control period ahead, 4-agent swap: x and y hardly
+    respond within one period, so 91 rows of rank 4 with coefficients down to 3e-8 in a box 1000 wide). A single
+    Gram-Schmidt pass, and a unit direction scaled up from a projection 1e-8 short, let the LP's long steps
+    drift off its active rows (it ended below the optimum, infeasible, and cycled until it gave up)."""
+    data = np.load(os.path.join(os.path.dirname(__file__), "data", "lp_tiny_coefficients.npz"))
+    A, b, low, up, start = (data[f"slow_rows_{k}"] for k in ("A", "b", "lo", "up", "x0"))
+    assert np.linalg.matrix_rank(A) == 4 and np.linalg.norm(A, axis=1).min() < 1e-7
+    reference = _highs_least_relaxation(A, b, low, up)
+    x = np.zeros(A.shape[1])
+    s, converged = compiled._lp(A, b, low, up, start, x)
+    assert converged
+    assert s == pytest.approx(reference, rel=1e-6)
+    assert np.all(x >= low - 1e-9) and np.all(x <= up + 1e-9)
+    assert (b - A @ x).max() <= s + 1e-9  # x attains s
+
+
 def test_the_lp_runs_to_its_optimum_so_that_the_barrier_starts_inside_the_rows():
     """A per-axis problem recorded in flight (the crowded 16-agent ring, agent 7's y axis: 180 lower rows
     that du = 0 and the QP guess miss, least relaxation 0): an LP stopped at the first s below the softening

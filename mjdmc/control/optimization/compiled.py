@@ -348,17 +348,22 @@ def _lp(A, b, box_low, box_up, x0, x_out):
         if z[n] <= 0.0:
             return _attained(A, b, z, x_out), True
         bland = stalled >= DEGENERATE_STEPS
-        # Q R = A_W' afresh
+        # Q R = A_W' afresh, by Gram-Schmidt with one reorthogonalisation ("twice is enough"): rows with tiny
+        # coefficients are nearly parallel to one another (each close to s >= 0), and one pass leaves Q far
+        # from orthonormal there, so that d below could point up in s
         for k in range(q):
             for i in range(nz):
                 Q[i, k] = Az[W[k], i]
             for l in range(k):
-                t = 0.0
-                for i in range(nz):
-                    t += Q[i, l] * Q[i, k]
-                R[l, k] = t
-                for i in range(nz):
-                    Q[i, k] -= t * Q[i, l]
+                R[l, k] = 0.0
+            for _ in range(2):
+                for l in range(k):
+                    t = 0.0
+                    for i in range(nz):
+                        t += Q[i, l] * Q[i, k]
+                    R[l, k] += t
+                    for i in range(nz):
+                        Q[i, k] -= t * Q[i, l]
             t = 0.0
             for i in range(nz):
                 t += Q[i, k] * Q[i, k]
@@ -396,7 +401,22 @@ def _lp(A, b, box_low, box_up, x0, x_out):
                 W[k] = W[k + 1]
             q -= 1
             continue
-        # ratio test along the unit direction: the first row the step meets
+        # ratio test along the unit direction: the first row the step meets.  The direction is projected
+        # once more on the active rows' null space after it is scaled to unit norm: where the projection is
+        # short (a small descent in s), its rounding, scaled up, would move z off the active rows over the
+        # long steps that rows with tiny coefficients allow
+        dn = np.sqrt(dn)
+        for i in range(nz):
+            d[i] /= dn
+        for k in range(q):
+            t = 0.0
+            for i in range(nz):
+                t += Q[i, k] * d[i]
+            for i in range(nz):
+                d[i] -= t * Q[i, k]
+        dn = 0.0
+        for i in range(nz):
+            dn += d[i] * d[i]
         dn = np.sqrt(dn)
         for i in range(nz):
             d[i] /= dn
