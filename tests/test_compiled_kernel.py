@@ -279,6 +279,22 @@ def test_the_lp_reaches_highs_optimum_on_rows_with_tiny_coefficients_and_long_st
     assert (b - A @ x).max() <= s + 1e-9  # x attains s
 
 
+def test_the_lp_leaves_a_degenerate_vertex_under_blands_rule():
+    """A per-axis relaxation LP recorded in flight (Case 2 with the rows on the moves, `avoidance.bound =
+    "moves"`: 180 rows G_k du >= x_max - x_m with one right-hand side, all through du = 0), on which the LP
+    cycles among the rows tight there until Bland's rule takes over; Bland's rule then has to find a first
+    blocking row (its tie test must not compare with inf - inf)."""
+    data = np.load(os.path.join(os.path.dirname(__file__), "data", "lp_tiny_coefficients.npz"))
+    A, b, low, up, start = (data[f"degenerate_{k}"] for k in ("A", "b", "lo", "up", "x0"))
+    assert np.ptp(b) == 0 and A.shape == (180, 2)
+    reference = _highs_least_relaxation(A, b, low, up)
+    x = np.zeros(2)
+    s, converged = compiled._lp(A, b, low, up, start, x)
+    assert converged
+    assert s == pytest.approx(reference, rel=1e-6)
+    assert np.all(x >= low - 1e-9) and np.all(x <= up + 1e-9) and (b - A @ x).max() <= s + 1e-9
+
+
 def test_the_lp_runs_to_its_optimum_so_that_the_barrier_starts_inside_the_rows():
     """A per-axis problem recorded in flight (the crowded 16-agent ring, agent 7's y axis: 180 lower rows
     that du = 0 and the QP guess miss, least relaxation 0): an LP stopped at the first s below the softening

@@ -141,9 +141,6 @@ def test_cumulative_bounds_go_with_the_per_axis_problems_only():
     with pytest.raises(ConfigError, match=r"^control.rate_bounds: 'cumulative'.*tilt_limit \(set control.rate_bounds = "
                                           r"\"command\"\)$"):
         DmcConfig(rate_bounds="cumulative", tilt_limit=0.3)
-    with pytest.raises(ConfigError, match=r"^control.solver: 'compiled' does not solve the problems of "
-                                          r"control.rate_bounds = 'cumulative'"):
-        DmcConfig(rate_bounds="cumulative", solver="compiled")
     with pytest.raises(ConfigError, match="^control.rate_bounds: 'cumulative'"):
         build_team(np.array([[0.0, 0, 0, 0], [5.0, 0, 0, 0]]), [[0, 1], [1, 0]], FormationConfig(), DmcConfig(
             rate_bounds="cumulative"), QUAD, AvoidanceConfig(method="separating"))
@@ -174,13 +171,15 @@ def test_half_altitude_times():
     assert half_altitude_times(t, position, np.array([15.0, 30.0])) == [1.0, None]
 
 
-def test_rows_on_the_moves_are_refused_on_the_compiled_kernel_in_one_line():
-    """The compiled kernel's relaxation LP does not converge on Case 2's rows on the moves (a run of
-    `thesis/case2 --set control.solver=compiled` failed at its first seconds): refused before flying."""
-    starts = np.array([[0.0, 0, 0, 0], [5.0, 0, 0, 0]])
-    with pytest.raises(ConfigError, match=r"^avoidance.bound: 'moves' poses per-axis rows the compiled") as e:
-        build_team(starts, [[0, 1], [1, 0]], FormationConfig(), DmcConfig(solver="compiled"), QUAD,
-                   AvoidanceConfig(method="case2", bound="moves", directions=("x", "x")))
-    assert "\n" not in str(e.value)
-    build_team(starts, [[0, 1], [1, 0]], FormationConfig(), DmcConfig(solver="compiled"),
-               QUAD, AvoidanceConfig(method="case2", directions=("x", "x")))  # on the prediction: flown
+def test_the_compiled_route_flies_the_rows_on_the_moves_and_cumulative_bounds_as_proxqp():
+    """Case 2 as the thesis file writes it (rows on the moves), and with cumulative rate bounds: the compiled
+    per-axis route against ProxSuite's (the reference), 3 s in MuJoCo with the rows switching on from 0.2 s."""
+    from mjdmc.run import load_scenario, simulate
+
+    for extra in ([], ["control.rate_bounds=cumulative"]):
+        runs = {solver: simulate(load_scenario("thesis/case2", ["duration=3", f"control.solver={solver}", *extra]))
+                for solver in ("proxqp", "compiled")}
+        assert runs["proxqp"].trajectory["constraint_active"].any()
+        assert runs["proxqp"].metrics["softened_problems"] > 0  # the relaxation LP ran
+        gap = np.abs(runs["proxqp"].trajectory["position"] - runs["compiled"].trajectory["position"]).max()
+        assert gap < 1e-4, (extra, gap)

@@ -5,9 +5,9 @@
 
 Each scenario of `scenarios/thesis/` is flown on each plant and seed (seed 0: as written; seed k > 0:
 the starts jittered by 1 mm, as `mjdmc reproduce` does) once per `control.solver` route, the runs of one
-scenario, plant and seed in the same job one after the other, under the package's readings of the thesis'
-open passages (`mjdmc.apps.readings.package_readings`: the compiled kernel does not solve the rows on the
-moves the thesis' files write).  Writes `routes.json` (the metrics) and
+scenario, plant and seed in the same job one after the other, with the readings of the thesis' open passages
+the files write (`--readings files`, default), or the package's (`--readings package`,
+`mjdmc.apps.readings.package_readings`).  Writes `routes.json` (the metrics) and
 `routes.md` (a table of the outcomes the reproduction report reads: consensus time, closest pair, least
 obstacle clearance, softened problems, contacts, flipped agents, final formation error, and wall time).
 """
@@ -26,14 +26,15 @@ KEYS = ("consensus_time_s", "min_pair_distance_m", "min_obstacle_clearance_m", "
         "quad_contacts", "obstacle_contacts", "flipped_agents", "final_formation_error_m", "wall_time_s")
 
 
-def _fly(job: tuple[str, str, int, tuple[str, ...], float | None]) -> dict:
+def _fly(job: tuple[str, str, int, tuple[str, ...], float | None, str]) -> dict:
     from mjdmc.apps.readings import package_readings
     from mjdmc.run import load_scenario, simulate
 
-    path, plant, seed, routes, duration = job
+    path, plant, seed, routes, duration, readings = job
     out = {"scenario": Path(path).stem, "plant": plant, "seed": seed, "routes": {}}
     for route in routes:
-        overrides = [*package_readings(), f"plant={plant}", f"control.solver={route}"]
+        overrides = [*(package_readings() if readings == "package" else []), f"plant={plant}",
+                     f"control.solver={route}"]
         overrides += [] if duration is None else [f"duration={duration!r}"]
         overrides += [f"seed={seed}", f"start_jitter={START_JITTER!r}"] if seed else []
         try:
@@ -86,8 +87,10 @@ def main() -> None:
     parser.add_argument("--only", nargs="+", help="only these scenarios of scenarios/thesis/")
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--duration", type=float)
+    parser.add_argument("--readings", choices=["files", "package"], default="files",
+                        help="the readings of the thesis' open passages: the files' own, or the package's")
     args = parser.parse_args()
-    jobs = [(str(path), plant, seed, tuple(args.routes), args.duration)
+    jobs = [(str(path), plant, seed, tuple(args.routes), args.duration, args.readings)
             for path in scenario_files(args.only) for plant in args.plants for seed in args.seeds]
     args.out.mkdir(parents=True, exist_ok=True)
     tic = time.perf_counter()

@@ -103,10 +103,6 @@ class DmcAgents:
                               "cumulative changes; it cannot be combined with a rule that broadcasts plans "
                               "(avoidance.method; set control.rate_bounds = \"command\")")
         self.bound = bound
-        if bound == "moves" and config.solver == COMPILED:
-            raise ConfigError("avoidance.bound: 'moves' poses per-axis rows the compiled kernel's relaxation LP "
-                              "does not solve (it fails to converge on them); use avoidance.bound = \"prediction\" "
-                              "or a qpsolvers backend (control.solver)")
         #: each agent's setpoint (4.4) for the current instant (the reading setpoint_start = "previous")
         self._setpoint_now = starts.copy()
         #: the later moves du_2 .. du_nu of each agent's and axis' last solution (N, 4, n_u - 1)

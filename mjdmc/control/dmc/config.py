@@ -102,7 +102,7 @@ class DmcConfig:
     barrier_weight: float = setting(1.0, NUMBER, "mu of the log barrier on the input rates (5.6)", range="[0, inf)")
     limits: ControlLimits = table(None, ControlLimits, ControlLimits())
     solver: str = setting("proxqp", STRING, "how the per-axis problems are solved: a qpsolvers backend, or "
-                          "\"compiled\" (ours)", rule="installed; \"compiled\" not with rate_bounds = \"cumulative\"")
+                          "\"compiled\" (ours)", rule="installed")
     coupled_solver: str | None = setting(None, STRING, "the same for the coupled x-y-z problems of the separating "
                                          "rule", shown="`\"compiled\"` (barrier, mu > 0), else `\"daqp\"`",
                                          rule="installed")
@@ -140,10 +140,6 @@ class DmcConfig:
         kernel = KernelSettings(mode=self.input_constraint, barrier_weight=self.barrier_weight)
         check_route(self.solver, "control.solver", kernel)
         check_route(self.coupled_route, "control.coupled_solver", kernel)
-        if self.rate_bounds == "cumulative" and self.solver == COMPILED:
-            raise ConfigError("control.solver: 'compiled' does not solve the problems of control.rate_bounds = "
-                              "'cumulative' (its relaxation LP fails on them); use a qpsolvers backend such as "
-                              "'proxqp', or control.rate_bounds = \"command\"")
         if self.rate_bounds == "cumulative" and self.tilt_limit is not None:
             raise ConfigError("control.rate_bounds: 'cumulative' poses the per-axis problems in the inputs' "
                               "cumulative changes; it cannot be combined with control.tilt_limit (set "

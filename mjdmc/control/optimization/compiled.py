@@ -432,8 +432,9 @@ def _lp(A, b, box_low, box_up, x0, x_out):
                 for j in range(nz):
                     slack += Az[i, j] * z[j]
                 ratio = max(slack, 0.0) / -ad
-                if ratio < alpha - (LP_TIE * max(alpha, 1.0) if bland else 0.0):
-                    alpha, enter = ratio, i  # (under Bland's rule a tie keeps the lower index)
+                # (under Bland's rule a tie keeps the lower index; no tie with the first candidate: inf - inf)
+                if ratio < (alpha - LP_TIE * max(alpha, 1.0) if bland and enter >= 0 else alpha):
+                    alpha, enter = ratio, i
         if enter < 0:
             return z[n], False  # unbounded: cannot happen with s >= 0 in the rows
         stalled = stalled + 1 if alpha <= LP_TIE else 0
