@@ -11,8 +11,7 @@ its messages, avoid it by the scenario's rule (Case 2).  They solve their move p
 compiled kernel (`control.solver = "compiled"`, the barrier method compiled with Numba): the same
 optimum as the default route to the Newton tolerance, and 2.3x the environment's steps per second
 (docs/envs.md, "Speed"), with the rows on the prediction (`avoidance.bound = "prediction"`, the
-package's default: the compiled kernel's relaxation LP does not solve the rows on the moves the thesis'
-file writes).
+package's default; the thesis file writes them on the moves), as its speed was measured.
 
 What it reads besides the observation (docs/envs.md): `env.layout.slots` (K, the message slots of
 every observation), `env.message_senders(agent)`, `env.team_agents`, `env.formation_offsets`,

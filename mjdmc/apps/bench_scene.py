@@ -3,8 +3,8 @@
 `ring_scenario(n, timestep)` takes every controller and avoidance setting
 from `scenarios/thesis/case2.toml` (Table 6.1, Case 2, r_a = 7 m) but the
 readings of the thesis' open passages, which are the package's defaults
-(the file's are docs/readings.md's; the compiled kernel does not solve
-their rows on the moves, and the benchmarks compare across versions), and
+(the file's are docs/readings.md's; the package's keep the benchmarks
+comparable across versions), and
 changes only what depends on N:
 
 - formation: a ring whose neighbouring slots are as far apart as the
