@@ -131,3 +131,43 @@ def test_a_plugins_method_flies_beside_the_others_on_the_workers(suite, tmp_path
     mid = [r for r in board["rows"] if r["method"] == "midplane"]
     assert len(mid) == 2 and all(r["applies"] and r["runs"] == 1 and r["failed_runs"] == 0 for r in mid)
     assert board["plugins"] and board["plugins"][0].endswith("custom_avoidance.py")
+
+
+def test_an_interrupted_arena_keeps_its_runs_and_resumes_to_the_same_board(suite, tmp_path, monkeypatch, capsys):
+    """A SIGTERM once the first run's line is synced: the run is kept and the board marked interrupted; the same
+    command with --resume flies the rest, and its board is that of an arena flown without interruption."""
+    import os
+    import signal
+    import time
+
+    args = ["arena", str(suite), "--methods", "none,separating", "--seeds", "1", "--jobs", "1", "--quiet"]
+    whole = tmp_path / "whole"
+    assert main([*args, "--out", str(whole)]) == 0
+    real, calls = os.fsync, []
+
+    def synced_then_killed(fd):
+        real(fd)
+        calls.append(fd)
+        if len(calls) == 1:
+            os.kill(os.getpid(), signal.SIGTERM)
+            time.sleep(0.5)
+
+    monkeypatch.setattr(os, "fsync", synced_then_killed)
+    out = tmp_path / "out"
+    assert main([*args, "--out", str(out)]) == 143
+    assert "kept 1 finished run of 4" in capsys.readouterr().err
+    board = json.loads((out / "leaderboard.json").read_text())
+    assert board["interrupted"] and board["runs"] == 1 and len(board["rows"]) == 1
+    kept = json.loads((out / "runs.jsonl").read_text().splitlines()[0])
+    monkeypatch.setattr(os, "fsync", real)
+    assert main([*args, "--out", str(out), "--resume"]) == 0
+    again = [json.loads(line) for line in (out / "runs.jsonl").read_text().splitlines()]
+    assert kept in again  # the kept run, its wall time too: not flown again
+    resumed, complete = (json.loads((d / "leaderboard.json").read_text()) for d in (out, whole))
+    assert not resumed["interrupted"] and resumed["runs"] == 4
+
+    def physics(b):
+        return [{k: r.get(k) for k in ("method", "scenario", "runs", "safe_rate", "min_pair_distance_m",
+                                       "max_tilt_rad", "path_ratio")} for r in b["rows"]]
+
+    assert physics(resumed) == physics(complete)
