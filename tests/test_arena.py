@@ -9,7 +9,6 @@ import pytest
 from mjdmc.apps.arena import Cell, leaderboard_row, method_overrides, parse_methods, suite_files
 from mjdmc.apps.campaign import wilson_interval
 from mjdmc.apps.cli import main
-from mjdmc.errors import ConfigError
 
 SWAP = """name = "{name}"
 duration = 1.0
@@ -137,22 +136,13 @@ def test_an_interrupted_arena_keeps_its_runs_and_resumes_to_the_same_board(suite
     """A SIGTERM once the first run's line is synced: the run is kept and the board marked interrupted; the same
     command with --resume flies the rest, and its board is that of an arena flown without interruption."""
     import os
-    import signal
-    import time
+
+    from interrupts import sigterm_after_first_sync
 
     args = ["arena", str(suite), "--methods", "none,separating", "--seeds", "1", "--jobs", "1", "--quiet"]
     whole = tmp_path / "whole"
     assert main([*args, "--out", str(whole)]) == 0
-    real, calls = os.fsync, []
-
-    def synced_then_killed(fd):
-        real(fd)
-        calls.append(fd)
-        if len(calls) == 1:
-            os.kill(os.getpid(), signal.SIGTERM)
-            time.sleep(0.5)
-
-    monkeypatch.setattr(os, "fsync", synced_then_killed)
+    real = sigterm_after_first_sync(monkeypatch)
     out = tmp_path / "out"
     assert main([*args, "--out", str(out)]) == 143
     assert "kept 1 finished run of 4" in capsys.readouterr().err

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from interrupts import sigterm_after_first_sync
 from test_cli_safety import snapshot
 
 import mjdmc.run
@@ -243,8 +244,8 @@ def test_categorical_sweep_values_are_drawn_as_bars_numeric_ones_as_points(tmp_p
     import mjdmc.apps.campaign as campaign
 
     figures = []
-    make = campaign._figure
-    monkeypatch.setattr(campaign, "_figure", lambda: figures.append(make()) or figures[-1])
+    make = campaign.new_figure
+    monkeypatch.setattr(campaign, "new_figure", lambda: figures.append(make()) or figures[-1])
     counts = {"safe": [(3, 4), (1, 4)], "completed": [(4, 4), (2, 4)]}
     campaign.rate_figure(tmp_path / "c.png", ["none", "case2"], counts, "avoidance.method", "t")
     campaign.rate_figure(tmp_path / "n.png", ["0.5", "1.0"], counts, "alpha", "t")
@@ -398,16 +399,7 @@ def test_a_sigterm_between_a_runs_line_and_its_record_keeps_the_run_and_the_camp
     """The signal arrives while the first finished run's line is being synced (a thread of the campaign is
     alive, so a masked main thread would not keep it out): the run is kept, not lost with the stage.  The same
     command with --resume then flies the other two: the rows of the uninterrupted campaign3."""
-    real, calls = os.fsync, []
-
-    def synced_then_killed(fd):
-        real(fd)
-        calls.append(fd)
-        if len(calls) == 1:
-            os.kill(os.getpid(), signal.SIGTERM)
-            time.sleep(0.5)  # the handler runs before this returns, unless it is held
-
-    monkeypatch.setattr(os, "fsync", synced_then_killed)
+    real = sigterm_after_first_sync(monkeypatch)
     out = tmp_path / "o"
     args = ["campaign", CASE2, "--seeds", "1-3", "--duration", "2", "--jobs", "1", "--out", str(out), "--quiet"]
     assert main(args) == 143

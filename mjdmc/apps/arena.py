@@ -34,9 +34,9 @@ from pathlib import Path
 
 import numpy as np
 
-from mjdmc.apps.campaign import (START_JITTER, STOPS, Outcome, Task, execute, is_completed, max_tilt, parse_seeds,
-                                 rate_figure, seeded_runs, seeds_text, solve_ms_per_agent_step, statistics,
-                                 stopped_by, write_runs)
+from mjdmc.apps.campaign import (DPI, START_JITTER, STOPS, Outcome, Task, execute, is_completed, max_tilt,
+                                 new_figure, number_text, parse_seeds, rate_figure, seeded_runs, seeds_text,
+                                 solve_ms_per_agent_step, statistics, stopped_by, write_runs)
 from mjdmc.apps.campaign_backends import Backend
 from mjdmc.apps.output import write_json
 from mjdmc.errors import ConfigError
@@ -45,8 +45,6 @@ from mjdmc.resources import scenarios_dir
 #: the shipped suites: name -> folder under scenarios/
 SUITES = {"standard": "arena"}
 LABELS = ("arena.scenario", "arena.method")
-FIGSIZE = (11.0, 4.5)  # [in]
-DPI = 100
 
 
 @dataclass(frozen=True)
@@ -196,13 +194,9 @@ def write_arena(folder: Path, suite: str, methods: list[str], seeds: list[int], 
     return board
 
 
-def _f(value, digits: int = 2, scale: float = 1.0) -> str:
-    return "–" if value is None else f"{value * scale:.{digits}f}"
-
-
 def _rate(row: dict, key: str) -> str:
     if row.get(key) is None:
-        return "–"
+        return "—"
     low, high = row[f"{key}_ci95"]
     return f"{row[key]:.2f} [{low:.2f}, {high:.2f}]"
 
@@ -227,25 +221,20 @@ def markdown(board: dict) -> str:
                 lines.append(f"| {r['method']} | does not apply: {r['why_not']} |" + " |" * 7)
                 continue
             lines.append(f"| {r['method']} | {r['runs']} | {_rate(r, 'safe_rate')} | {_rate(r, 'completion_rate')} | "
-                         f"{_f(r['time_to_goal_s'], 1)} | {_f(r['path_ratio'])} | {_f(r['min_pair_distance_m'])} | "
-                         f"{_f(r['max_tilt_rad'])} | {_f(r['compute_us_per_agent_step'], 0)} |")
+                         f"{number_text(r['time_to_goal_s'], 1)} | {number_text(r['path_ratio'])} | {number_text(r['min_pair_distance_m'])} | "
+                         f"{number_text(r['max_tilt_rad'])} | {number_text(r['compute_us_per_agent_step'], 0)} |")
         lines.append("")
     lines += ["![safe rate](safe_rate.png)", "", "![time to goal](time_to_goal.png)", ""]
     return "\n".join(lines)
 
 
 def _figures(folder: Path, methods: list[str], rows: list[dict]) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     scenarios = list(dict.fromkeys(r["scenario"] for r in rows))
     cell = {(r["scenario"], r["method"]): r for r in rows}
     series = {m: [((cell[(s, m)]["safe_runs"], cell[(s, m)]["runs"]) if cell.get((s, m), {}).get("runs") else (0, 0))
                   for s in scenarios] for m in methods}
     rate_figure(folder / "safe_rate.png", scenarios, series, "scenario", "safe rate per method (95 % Wilson interval)")
-    fig = plt.figure(figsize=FIGSIZE)
+    fig = new_figure()
     ax = fig.subplots()
     width = 0.8 / max(len(methods), 1)
     for k, m in enumerate(methods):
@@ -269,7 +258,6 @@ def _figures(folder: Path, methods: list[str], rows: list[dict]) -> None:
         ax.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(folder / "time_to_goal.png", dpi=DPI)
-    plt.close(fig)
 
 
 __all__ = ["SUITES", "arena_tasks", "leaderboard_row", "markdown", "method_overrides", "parse_methods", "run_arena",

@@ -365,7 +365,13 @@ def _not_completed(flown: list[dict]) -> dict | None:
 
 # -- figures -------------------------------------------------------------------------------------------------------
 
-def _figure():
+def number_text(value, digits: int = 2, scale: float = 1.0) -> str:
+    """`value * scale` with `digits` decimals for a table, "—" for None."""
+    return "—" if value is None else f"{value * scale:.{digits}f}"
+
+
+def new_figure():
+    """A Matplotlib figure of FIGSIZE drawn by Agg (no pyplot: nothing global changes)."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
@@ -377,7 +383,7 @@ def _figure():
 def distribution_figure(path: Path, groups: dict[str, list[float]], marks: dict[str, float], xlabel: str,
                         title: str) -> None:
     """Histogram and ECDF of each group's values, with a dashed red line at each mark ({label: x})."""
-    fig = _figure()
+    fig = new_figure()
     hist, ecdf = fig.subplots(1, 2)
     everything = [v for vs in groups.values() for v in vs]
     if everything:  # the bins span the marks too
@@ -418,7 +424,7 @@ def rate_figure(path: Path, xs: list[str], series: dict[str, list[tuple[int, int
     """Rates k / n with their Wilson 95 % intervals against `xs`: points joined by lines on a numeric axis
     when every x is a number, else grouped bars, one group per value (the values are categories: nothing
     lies between two of them)."""
-    fig = _figure()
+    fig = new_figure()
     ax = fig.subplots()
     try:
         positions = [float(x) for x in xs]

@@ -47,7 +47,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from mjdmc.apps.campaign import (CLOSEST_LABEL, START_JITTER, STOPS, Outcome, Task, closest_pairs,
-                                 distribution_figure, execute, max_tilt, parse_seeds, rate_figure, safety_marks,
+                                 distribution_figure, execute, max_tilt, number_text, parse_seeds, rate_figure, safety_marks,
                                  seeded_runs, seeds_text, statistics, stopped_by, write_runs)
 from mjdmc.apps.campaign_backends import Backend
 from mjdmc.apps.campaign_resume import check_plugins
@@ -308,10 +308,6 @@ def _figures(folder: Path, grid: Grid, tasks: list[Task], records: list[dict], b
                         "tilt of each run (failed runs left out)")
 
 
-def _f(value, digits: int = 2, scale: float = 1.0) -> str:
-    return "—" if value is None else f"{value * scale:.{digits}f}"
-
-
 def _rate(stats: dict, kind: str) -> str:
     """`18/20 (0.90, 0.70–0.97)`: count, rate and Wilson 95 % interval."""
     k, n = stats[f"{kind}_runs"], stats["runs"]
@@ -322,7 +318,7 @@ def _rate(stats: dict, kind: str) -> str:
 
 
 def _spread(stats: dict | None, *names: str, digits: int = 2, scale: float = 1.0) -> str:
-    return "—" if stats is None else " / ".join(_f(stats[n], digits, scale) for n in names)
+    return "—" if stats is None else " / ".join(number_text(stats[n], digits, scale) for n in names)
 
 
 def markdown(summary: dict, figure_dir: str) -> str:
@@ -370,7 +366,7 @@ def markdown(summary: dict, figure_dir: str) -> str:
                      f"{_rate(c, 'completed')} | {c['failed_runs']} | "
                      f"{_spread(c['min_pair_distance_m'], 'min', 'p5', 'median')} | "
                      f"{_spread(c['min_obstacle_clearance_m'], 'min')} | {_spread(c['max_tilt_rad'], 'median', 'max')}"
-                     f" | {_f(consensus and consensus['median'], 1)} ({c['runs_with_consensus']}) | "
+                     f" | {number_text(consensus and consensus['median'], 1)} ({c['runs_with_consensus']}) | "
                      f"{_spread(c['solve_ms_per_agent_step'], 'median', digits=0, scale=1e3)} |")
     lines += ["", "## Distributions", "", f"![closest approach]({at}closest_approach.png)", "",
               f"![tilt]({at}max_tilt.png)", ""]

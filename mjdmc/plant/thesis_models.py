@@ -9,7 +9,7 @@ Inputs in the controller's axis order (4.6), u = [u_x, u_y, u_z, u_psi] =
 [tau_bar_theta, tau_bar_phi, T_bar, tau_bar_psi] [rad/s^2, rad/s^2, N, rad/s^2]
 ((3.25) orders the same inputs T_bar, tau_psi, tau_theta, tau_phi).
 
-Our sign convention (docs/plant.md, BRIEF §1): x_ddot = +g theta and
+Our sign convention (docs/plant.md): x_ddot = +g theta and
 y_ddot = -g phi, the signs of (3.27)-(3.28) flipped, and the same flip in
 (3.26).  theta and phi are the **world-aligned** tilt angles the controller
 commands (`mjdmc.plant.tilt`: rotations about the world y and x axes, whatever
