@@ -51,14 +51,15 @@ def test_what_the_user_writes_wins_in_the_file_and_by_set(tmp_path):
     ["sensing.position_noise=0.05"],
     ["physics.wind=[3.0, 0.0, 0.0]"],
     ["physics.gust=1.0"],
+    ["communication.delay=0.1", "communication.loss=0.2"],
 ])
-def test_a_disturbed_scenario_also_gets_the_drift_term(tmp_path, disturbance):
+def test_a_disturbed_scenario_gets_the_same_settings_as_still_air(tmp_path, disturbance):
+    """The drift term stays off under disturbances (docs/avoidance.md: it measured worse there); a user
+    who writes it gets it."""
     s = load_scenario(_file(tmp_path), disturbance)
-    assert s.avoidance.params["drift_steps"] == 10
-    assert s.method_defaults["avoidance.params.drift_steps"] == 10
-    explicit = load_scenario(_file(tmp_path), [*disturbance, "avoidance.params.drift_steps=0"])
-    assert explicit.avoidance.params["drift_steps"] == 0 and "avoidance.params.drift_steps" not in \
-        explicit.method_defaults
+    assert s.method_defaults == IMPLIED and "drift_steps" not in s.avoidance.params
+    explicit = load_scenario(_file(tmp_path), [*disturbance, "avoidance.params.drift_steps=10"])
+    assert explicit.avoidance.params["drift_steps"] == 10 and explicit.method_defaults == IMPLIED
 
 
 def test_a_formation_by_consensus_also_gets_the_information_state_reading(tmp_path):
@@ -68,11 +69,6 @@ def test_a_formation_by_consensus_also_gets_the_information_state_reading(tmp_pa
     assert load_scenario(_file(tmp_path, ring), ["control.consensus=normalised"]).control.consensus == "normalised"
     # the thesis' files write their reading (4.3) themselves: flown with the method, they keep it
     assert load_scenario("thesis/case2", ["avoidance.method=separating"]).control.consensus == "euler_step"
-
-
-def test_still_air_radio_disturbances_do_not_turn_the_drift_term_on(tmp_path):
-    s = load_scenario(_file(tmp_path), ["communication.delay=0.1", "communication.loss=0.2", "physics.wind=[0, 0, 0]"])
-    assert "drift_steps" not in s.avoidance.params
 
 
 @pytest.mark.parametrize("name", ["thesis/case1", "thesis/case2", "thesis/case3", "thesis/case4", "thesis/baseline"])

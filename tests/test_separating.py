@@ -302,6 +302,66 @@ def test_a_late_plan_is_read_at_the_receivers_times(age):
     assert not np.allclose(stale.lower[stale.agent == 0], got.lower[mine])
 
 
+def _replanned(step, dt=0.05):
+    """(2, 3, n_p) the two agents' plans at control period `step`: head-on, each replanned every period
+    (its plan turns by a little more each period, not only shifted along)."""
+    bend = 0.02 * step
+    return np.array([straight([0.05 * step, 0, 5], [1.0, bend, 0]), straight([4 - 0.05 * step, 0.3, 5],
+                                                                             [-1.0, -bend, 0.1 * bend])])
+
+
+def _delayed_knowledge(step, age, dt=0.05):
+    """What both agents know at period `step` when each holds the other's message of period step - age."""
+    now, plans = step * dt, _replanned(step)
+    old = _replanned(step - age)
+    sent = Broadcasts(old[:, :, 0], np.zeros(2), now - age * dt, prediction=old)
+    inbox = Network.deliver_within(np.arange(2), sent, 10.0)
+    return Knowledge(np.arange(2), now, plans[:, :, 0], np.zeros((2, 3)), plans, inbox, np.zeros((0, 3)),
+                     np.zeros(0), plans)
+
+
+@pytest.mark.parametrize("age", [1, 2, 4])
+def test_a_pair_that_holds_each_others_late_plans_poses_one_plane(age):
+    """Each agent pairs the neighbour's plan sent `age` periods ago with its own plan sent then, both
+    read at this step's times: the two halves lie on the plane between those two plans (computed here
+    from the plans themselves), so the pair keeps 2 b apart as with fresh messages.  With
+    `sync_periods = 0` (each agent's current plan against the neighbour's late one) they do not."""
+    rule, unsynced = make_rule(2), make_rule(2, {"sync_periods": 0})
+    for step in range(age + 3):
+        rows, other = rule.rows(_delayed_knowledge(step, age)), unsynced.rows(_delayed_knowledge(step, age))
+    steps = sampled_steps(N_P, 0.2)
+    sent = _replanned(step - age)
+    read = np.minimum(steps - 1 + age, N_P - 1)
+    gap = (sent[0] - sent[1])[:, read].T
+    normal = gap / np.linalg.norm(gap, axis=1)[:, None]
+    midpoint = 0.5 * (sent[0] + sent[1])[:, read].T
+    wi, ki, li = rows_of(rows, 0)
+    wj, kj, lj = rows_of(rows, 1)
+    np.testing.assert_array_equal(ki, steps)
+    np.testing.assert_allclose(wi, normal, atol=1e-12)
+    np.testing.assert_allclose(wj, -normal, atol=1e-12)
+    bi, bj = li - np.sum(wi * midpoint, axis=1), lj - np.sum(wj * midpoint, axis=1)
+    np.testing.assert_allclose(bi, bj, atol=1e-12)  # the same buffer on either side of one plane
+    assert np.all(bi >= R_S - 1e-12)
+    ui, _, _ = rows_of(other, 0)
+    uj, _, _ = rows_of(other, 1)
+    assert not np.allclose(ui, -uj, atol=1e-6)  # the unsynced halves are two different planes
+
+
+def test_a_plan_older_than_the_history_is_paired_with_the_current_plan():
+    """A message `sync_periods` or more periods old (a sender silent that long) meets the receiver's
+    current plan, as with `sync_periods = 0`."""
+    synced, unsynced = make_rule(2, {"sync_periods": 3}), make_rule(2, {"sync_periods": 0})
+    for step in range(8):
+        rows, other = synced.rows(_delayed_knowledge(step, 3)), unsynced.rows(_delayed_knowledge(step, 3))
+    for field in ("weights", "first", "lower"):
+        np.testing.assert_array_equal(getattr(rows, field), getattr(other, field), err_msg=field)
+    closer = make_rule(2, {"sync_periods": 4})
+    for step in range(8):
+        paired = closer.rows(_delayed_knowledge(step, 3))
+    assert not np.array_equal(paired.lower, other.lower)
+
+
 def test_each_agent_gets_the_same_rows_alone_as_in_the_team():
     rng = np.random.default_rng(7)
     n = 6
@@ -330,6 +390,8 @@ def test_each_agent_gets_the_same_rows_alone_as_in_the_team():
     ({"conflict": "far"}, r"avoidance.params.conflict: expected a number in \[0, 10000\]"),
     ({"drift_steps": 1.5}, r"avoidance.params.drift_steps: expected an integer >= 0"),
     ({"drift_window": -1}, r"avoidance.params.drift_window: expected a number in \[0, 10000\]"),
+    ({"sync_periods": 2.5}, r"avoidance.params.sync_periods: expected an integer >= 0"),
+    ({"sync_periods": -1}, r"avoidance.params.sync_periods: expected an integer >= 0"),
 ])
 def test_bad_parameters_name_the_key(params, message):
     with pytest.raises(ConfigError, match=message):

@@ -21,7 +21,11 @@ within 2 (r_s + margin) + `params.conflict` of each other somewhere.  A
 plan that arrives late (a delayed message, or the last one kept while
 newer ones are lost: `[communication]`) is read at the same times as the
 agent's own, from its time stamp: a plan sent a control periods ago is read
-a steps further on (its last step beyond its end).
+a steps further on (its last step beyond its end), and the agent pairs it
+with its own plan sent at the same stamp, read the same way (kept for
+`params.sync_periods` periods, 20; older messages meet its current plan):
+two agents that hold each other's messages of one stamp pose their halves on
+one plane, as with fresh messages, however late the messages are.
 
 Each agent's half of a plane is posed for a radius r_s + reserve
 (`params.reserve`, 0.1 m; everywhere r_s appears below): the room an agent
@@ -100,7 +104,7 @@ from mjdmc.errors import ConfigError
 DEFAULTS = {"steps": 0, "step_growth": 0.2, "margin": 0.1, "tightening": 0.001, "conflict": 2.0, "stiffness": 100.0,
             "reserve": 0.1, "reserve_gain": 0.0, "reserve_window": 2.0, "drift_steps": 0, "drift_window": 0.5,
             "deadlock_time": 2.0, "deadlock_speed": 0.2, "deadlock_band": 0.3, "deadlock_angle": 25.0,
-            "deadlock_hold": 8.0}
+            "deadlock_hold": 8.0, "sync_periods": 20}
 
 
 #: what `method = "separating"` sets wherever the scenario does not (docs/avoidance.md, "What the method
@@ -109,23 +113,13 @@ IMPLIED = {"physics.mixer": "attitude", "control.tilt_limit": 0.3, "avoidance.ne
 #: and, for a formation found by consensus (not absolute goals), consensus on information states: the
 #: desired positions (4.3) of the agents' own positions can settle where the rule's planes jam them
 IMPLIED_CONSENSUS = {"control.consensus": "information_state"}
-#: and, in a disturbed scenario (`disturbed`), the drift term
-IMPLIED_DISTURBED = {"avoidance.params.drift_steps": 10}
-
-
-def disturbed(tree: dict) -> bool:
-    """Whether the scenario tree pushes agents off their plans: a `[sensing]` table (the controller flies
-    on estimates), or wind or gusts in `[physics]`."""
-    physics = tree.get("physics", {})
-    wind = physics.get("wind", [0.0, 0.0, 0.0])
-    return "sensing" in tree or any(v != 0 for v in wind) or physics.get("gust", 0.0) > 0
 
 
 def separating_defaults(tree: dict) -> dict:
-    """The settings the rule implies for the scenario tree: `IMPLIED`; `IMPLIED_CONSENSUS` unless its
-    formation is absolute goals; `IMPLIED_DISTURBED` when it is `disturbed`."""
+    """The settings the rule implies for the scenario tree: `IMPLIED`, and `IMPLIED_CONSENSUS` unless its
+    formation is absolute goals."""
     consensus = tree.get("formation", {}).get("shape", "ring") != "goals"
-    return {**IMPLIED, **(IMPLIED_CONSENSUS if consensus else {}), **(IMPLIED_DISTURBED if disturbed(tree) else {})}
+    return {**IMPLIED, **(IMPLIED_CONSENSUS if consensus else {})}
 
 
 def check_separating(config, n_agents: int) -> None:
@@ -140,8 +134,11 @@ def check_separating(config, n_agents: int) -> None:
             if not (isinstance(value, int) and not isinstance(value, bool) and value >= 0):
                 raise ConfigError(f"avoidance.params.steps: expected an integer >= 0 (0: the whole horizon), "
                                   f"got {value!r}")
-        elif key == "drift_steps":
+        elif key in ("drift_steps", "sync_periods"):
             if not (isinstance(value, int) and not isinstance(value, bool) and value >= 0):
+                if key == "sync_periods":
+                    raise ConfigError(f"avoidance.params.sync_periods: expected an integer >= 0 (0: pair late "
+                                      f"plans with the agent's current plan), got {value!r}")
                 raise ConfigError(f"avoidance.params.drift_steps: expected an integer >= 0 (0: no drift term), "
                                   f"got {value!r}")
         elif key == "stiffness":
@@ -192,6 +189,11 @@ class Separating:
         self.drift_decay = float(np.exp(-self.dt / max(float(p["drift_window"]), 1e-12)))
         self.drift = np.zeros((context.n_agents, 3))
         self.planned_next = np.full((context.n_agents, 3), np.nan)  # [m] each agent's plan for the next step
+        # each agent's own plans of the last `sync_periods` control periods, by period (a ring), so that a
+        # neighbour's plan sent a periods ago is paired with the agent's own plan sent at the same time
+        self.sync = int(p["sync_periods"])
+        self.history = np.zeros((self.sync, context.n_agents, 3, context.horizon)) if self.sync else None
+        self.history_period = np.full((self.sync, context.n_agents), -1, dtype=np.int64) if self.sync else None
         self.deadlock_time, self.deadlock_hold = float(p["deadlock_time"]), float(p["deadlock_hold"])
         self.close = 2 * (self.r_s + self.margin) + float(p["deadlock_band"])
         # the plans' motion over their first second (the sampled steps up to 1 s) tells a deadlock
@@ -207,7 +209,12 @@ class Separating:
         own = plan[:, :, self.steps - 1]
         landed = self._landed(knowledge, plan) if self.reserve_gain != 0.0 or self.drift_steps > 0 else None
         radius = self.r_s + self._reserve(knowledge, landed)  # (A,) [m] r_s + each agent's reserve
-        pairs, deadlocks = self._pair_rows(knowledge, own, radius)
+        period = int(np.rint(knowledge.time / self.dt))
+        if self.sync:
+            slot = period % self.sync
+            self.history[slot, knowledge.agents] = plan
+            self.history_period[slot, knowledge.agents] = period
+        pairs, deadlocks = self._pair_rows(knowledge, own, radius, period)
         rows = OutputRows.concatenate([pairs, self._obstacle_rows(knowledge, own, radius)])
         lower = rows.lower
         if self.drift_steps > 0:
@@ -234,8 +241,10 @@ class Separating:
         self.deviation[agents] = np.maximum(deviation, self.decay * self.deviation[agents])
         return self.reserve + self.reserve_gain * self.deviation[agents]
 
-    def _pair_rows(self, knowledge: Knowledge, own: np.ndarray, radius: np.ndarray) -> tuple[OutputRows, np.ndarray]:
-        """The planes of every (agent, sender) message within range, and the deadlocks detected."""
+    def _pair_rows(self, knowledge: Knowledge, own: np.ndarray, radius: np.ndarray,
+                   period: int) -> tuple[OutputRows, np.ndarray]:
+        """The planes of every (agent, sender) message within range, and the deadlocks detected (`period`:
+        this control step's index, time / sample time)."""
         inbox, agents, steps = knowledge.inbox, knowledge.agents, self.steps
         if inbox.prediction is None and len(inbox) == 0:  # nothing heard yet (a delaying channel)
             inbox = dataclasses.replace(inbox, prediction=np.zeros((0, 3, knowledge.prediction.shape[2])))
@@ -246,8 +255,8 @@ class Separating:
         e = np.flatnonzero(near)
         receiver, sender = inbox.receiver[e], inbox.sender[e]
         i = agents[receiver]
-        mine = own[receiver]
         theirs = _aligned(inbox.prediction, inbox.plan_index(e), inbox.stamp[e], knowledge.time, self.dt, steps)
+        mine = self._own_at_stamps(own[receiver], i, inbox.stamp[e], knowledge.time, period)
         deadlocks = self._update_deadlocks(knowledge.agents, receiver, sender, distance[e], mine, theirs)
         gap = mine - theirs
         length = np.sqrt(_dot3(gap, gap))  # (E, K)
@@ -271,6 +280,29 @@ class Separating:
         rows = OutputRows(np.repeat(receiver, K), weights, step, step, (bound * self.stiffness).reshape(-1),
                           np.full(E * K, np.inf))
         return rows, deadlocks
+
+    def _own_at_stamps(self, own: np.ndarray, i: np.ndarray, stamps: np.ndarray, now: float,
+                       period: int) -> np.ndarray:
+        """(E, 3, K) agent i's own plan for each message: the plan i sent at the message's stamp, read at
+        the same times as the message's (`_aligned`), where i still holds it (a message at most
+        `sync_periods` - 1 periods old); else i's current plan `own` (E, 3, K).  Both agents of a pair
+        that hold each other's messages of one stamp then pose their rows on the same plane."""
+        if not self.sync or len(i) == 0:
+            return own
+        age = np.maximum(np.rint((now - stamps) / self.dt).astype(np.int64), 0)
+        late = np.flatnonzero((age > 0) & (age < self.sync))
+        if len(late) == 0:
+            return own
+        sent = period - age[late]
+        slot = sent % self.sync
+        held = self.history_period[slot, i[late]] == sent
+        late, slot = late[held], slot[held]
+        if len(late) == 0:
+            return own
+        mine = own.copy()
+        index = np.minimum(self.steps[None, :] - 1 + age[late][:, None], self.history.shape[3] - 1)  # (L, K)
+        mine[late] = self.history[slot[:, None], i[late][:, None], :, index].transpose(0, 2, 1)
+        return mine
 
     def _turn(self, normal: np.ndarray, length: np.ndarray) -> np.ndarray:
         """The normals (E, 3, K) of deadlocked pairs whose plans are `length` (E, K) [m] apart, turned

@@ -50,9 +50,9 @@ from mjdmc.plant.state import AgentStates
 #: (27 of 180: every step of the first 0.5 s, then at growing spacing; docs/avoidance.md)
 TILT_STEP_GROWTH = 0.2
 #: the tilt rows' scale: where a problem's rows conflict, the kernel's least uniform relaxation s relaxes
-#: them by s / 1000 [rad] only (the separating rule's first rows by s / 100 [m], its last by s / 10), so
-#: that the tilt bound holds while the plane rows give (docs/avoidance.md, "What the method sets")
-TILT_STIFFNESS = 1000.0
+#: them by s / 10000 [rad] only (the separating rule's first rows by s / 100 [m], its last by s / 10), so
+#: that the tilt bound holds while the plane rows give (docs/avoidance.md, "Tilt rows")
+TILT_STIFFNESS = 10000.0
 #: the solver counters `step` adds to, per agent (`mjdmc.control.protocol.COUNTERS`)
 SOLVER_COUNTERS = ("constrained", "softened", "inexact", "qp_calls", "newton_iterations")
 #: called with each group of constrained problems before it is solved, and the team indices of the
