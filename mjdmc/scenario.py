@@ -40,7 +40,7 @@ import numpy as np
 
 from mjdmc.bounds import MAX_MAGNITUDE
 from mjdmc.control.avoidance import CASE_METHODS, AvoidanceConfig
-from mjdmc.control.avoidance.rules import implied_settings
+from mjdmc.control.avoidance.rules import check_requirements, implied_settings
 from mjdmc.control.dmc.config import DmcConfig
 from mjdmc.control.multiagent.channel import CommunicationConfig
 from mjdmc.control.multiagent.consensus import validate_adjacency
@@ -502,6 +502,7 @@ def scenario_from_tree(tree: dict) -> Scenario:
     check_name(tree["name"])
     tree = copy.deepcopy(tree)
     normalise_aliases(tree)
+    check_requirements(tree)  # what the rule cannot fly without, where the scenario sets another value
     method_defaults = implied_settings(tree)  # the rule's defaults, where the scenario sets nothing
     for key, value in method_defaults.items():
         apply_override(tree, key.split("."), value)

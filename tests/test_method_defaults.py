@@ -8,8 +8,12 @@ import pytest
 from mjdmc.apps.cli import main
 from mjdmc.control.avoidance import register_avoidance_rule
 from mjdmc.control.avoidance.rules import OutputRows
-from mjdmc.control.avoidance.separating import IMPLIED
+from mjdmc.control.avoidance.separating import IMPLIED as SET
+from mjdmc.errors import ConfigError
 from mjdmc.scenario import load_scenario
+
+#: what the method sets in a scenario that writes none of it: its defaults and what it requires
+IMPLIED = {**SET, "control.initial_input": "hold"}
 
 METHOD_ONLY = """name = "two"
 duration = 1.0
@@ -25,6 +29,17 @@ start = [0.0, 0.0, 0.0, 0.0]
 [[agents]]
 start = [4.0, 0.0, 0.0, 0.0]
 """
+
+
+@pytest.fixture(autouse=True)
+def _rules_registered_here_are_removed_after_each_test():
+    """The rules this module registers leave the (process-global) registry with their test, so that a later
+    test in the same process lists only its own."""
+    from mjdmc.control.avoidance.rules import _RULES
+    entries, built_in = dict(_RULES._entries), dict(_RULES._built_in)
+    yield
+    _RULES._entries.clear(), _RULES._entries.update(entries)
+    _RULES._built_in.clear(), _RULES._built_in.update(built_in)
 
 
 def _file(tmp_path, text=METHOD_ONLY):
@@ -44,7 +59,7 @@ def test_what_the_user_writes_wins_in_the_file_and_by_set(tmp_path):
     text = METHOD_ONLY.replace('method = "separating"', 'method = "separating"\nneighbours = "graph"')
     s = load_scenario(_file(tmp_path, text), ["physics.mixer=clip"])
     assert s.mixer == "clip" and s.avoidance.neighbours == "graph" and s.control.tilt_limit == 0.3
-    assert s.method_defaults == {"control.tilt_limit": 0.3}
+    assert s.method_defaults == {"control.tilt_limit": 0.3, "control.initial_input": "hold"}
 
 
 @pytest.mark.parametrize("disturbance", [
@@ -68,7 +83,49 @@ def test_a_formation_by_consensus_also_gets_the_information_state_reading(tmp_pa
     assert s.control.consensus == "information_state" and s.method_defaults["control.consensus"] == "information_state"
     assert load_scenario(_file(tmp_path, ring), ["control.consensus=normalised"]).control.consensus == "normalised"
     # the thesis' files write their reading (4.3) themselves: flown with the method, they keep it
-    assert load_scenario("thesis/case2", ["avoidance.method=separating"]).control.consensus == "euler_step"
+    flown = load_scenario("thesis/case2", ["avoidance.method=separating", "control.initial_input=hold"])
+    assert flown.control.consensus == "euler_step"
+
+
+def test_a_thesis_file_that_starts_the_mpc_from_zero_is_refused_by_the_method_in_one_line():
+    """The thesis' files write u_mpc(0) = 0 (control.initial_input = "zero"), under which the plans miss the
+    state feedback's pull at the start; the rule requires "hold", and says how to get it."""
+    with pytest.raises(ConfigError) as error:
+        load_scenario("thesis/case2", ["avoidance.method=separating"])
+    message = str(error.value)
+    assert message.startswith('control.initial_input: avoidance.method = "separating" needs "hold"')
+    assert message.endswith('got "zero" (set control.initial_input = "hold")') and "\n" not in message
+    assert load_scenario("thesis/case2", ["avoidance.method=separating", "control.initial_input=hold"]) \
+        .control.initial_input == "hold"
+    assert load_scenario("thesis/case2").control.initial_input == "zero"  # the thesis' own method keeps it
+
+
+def test_the_refusal_exits_2_and_writes_nothing(tmp_path, capsys):
+    out = tmp_path / "run"
+    assert main(["run", "thesis/case2", "--set", "avoidance.method=separating", "--out", str(out)]) == 2
+    assert not out.exists()
+    assert "control.initial_input:" in capsys.readouterr().err
+
+
+def test_a_users_rule_declares_what_it_requires(tmp_path):
+    class Quiet:
+        wants_predictions = False
+
+        def __init__(self, config, context):
+            pass
+
+        def rows(self, knowledge):
+            return OutputRows.none()
+
+    register_avoidance_rule("quiet_requires", Quiet, replace=True,
+                            requires={"control.tilt_limit": (0.2, "it is tested there")})
+    s = load_scenario(_file(tmp_path), ["avoidance.method=quiet_requires"])
+    assert s.control.tilt_limit == 0.2 and s.method_defaults == {"control.tilt_limit": 0.2}
+    assert load_scenario(_file(tmp_path), ["avoidance.method=quiet_requires", "control.tilt_limit=0.2"]) \
+        .method_defaults == {}
+    with pytest.raises(ConfigError, match=r"^control.tilt_limit: avoidance.method = \"quiet_requires\" needs 0.2 "
+                                          r"\(it is tested there\), got 0.3 \(set control.tilt_limit = 0.2\)$"):
+        load_scenario(_file(tmp_path), ["avoidance.method=quiet_requires", "control.tilt_limit=0.3"])
 
 
 @pytest.mark.parametrize("name", ["thesis/case1", "thesis/case2", "thesis/case3", "thesis/case4", "thesis/baseline"])
@@ -115,7 +172,7 @@ def test_scenario_json_and_metrics_json_record_the_settings_in_effect(tmp_path):
     assert main(["run", str(_file(tmp_path)), "--out", str(out), "--quiet", "--set", "control.tilt_limit=0.25"]) == 0
     resolved = json.loads((out / "scenario.json").read_text())
     metrics = json.loads((out / "metrics.json").read_text())
-    expected = {"physics.mixer": "attitude", "avoidance.neighbours": "range"}
+    expected = {"physics.mixer": "attitude", "avoidance.neighbours": "range", "control.initial_input": "hold"}
     assert resolved["method_defaults"] == expected and metrics["method_defaults"] == expected
     assert resolved["mixer"] == "attitude" and resolved["avoidance"]["neighbours"] == "range"
     assert resolved["control"]["tilt_limit"] == 0.25  # the user's, not the method's

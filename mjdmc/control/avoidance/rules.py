@@ -31,6 +31,7 @@ returns one.  The scenario loader applies each key the user did not write
 from __future__ import annotations
 
 import copy
+import json
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any, Protocol
@@ -158,7 +159,9 @@ class AvoidanceRule(Protocol):
     """An avoidance rule for a team; `wants_predictions`: whether the agents must broadcast their
     predicted trajectories (`Inbox.prediction`).  Optional `couples_axes` (default True): False for a
     rule each of whose rows weighs one axis, so that the compiled kernel of the coupled problems (Numba)
-    is loaded only if coupled rows come all the same."""
+    is loaded only if coupled rows come all the same.  Optional `tilt_stiffness` (default
+    `mjdmc.control.dmc.agents.TILT_STIFFNESS`, 1000): the scale of the DMC's tilt rows against the rule's
+    own rows, where a softened problem's relaxation moves both."""
 
     wants_predictions: bool
 
@@ -185,25 +188,30 @@ def check_no_params(config) -> None:
 
 @dataclass(frozen=True)
 class RuleSpec:
-    """A registered rule: its name, factory, the check of its configuration for n agents, and the
-    settings it implies where the user writes none (`defaults`, see `implied_settings`)."""
+    """A registered rule: its name, factory, the check of its configuration for n agents, the
+    settings it implies where the user writes none (`defaults`, see `implied_settings`), and the
+    settings it cannot fly without (`requires`: {dotted key: (value, why)}, see `check_requirements`)."""
 
     name: str
     factory: RuleFactory
     validate: RuleValidator | None = None
     defaults: RuleDefaults | None = None
+    requires: Mapping[str, tuple[Any, str]] | None = None
 
 
 _RULES: Registry[RuleSpec] = Registry("avoidance rule", "avoidance.method", reserved=("none",))
 
 
 def register_avoidance_rule(name: str, factory: RuleFactory | None = None, *, validate: RuleValidator | None = None,
-                            defaults: RuleDefaults | None = None, replace: bool = False):
+                            defaults: RuleDefaults | None = None,
+                            requires: Mapping[str, tuple[Any, str]] | None = None, replace: bool = False):
     """Register `factory` as avoidance rule `name` (usable as a decorator).  `validate(config,
     n_agents)` raises `ConfigError` for a configuration the rule cannot fly; `defaults` the settings
     the rule implies (`{"physics.mixer": "attitude", ...}`, or `defaults(tree) -> {...}` for settings
-    that depend on the scenario), applied wherever the scenario does not set them."""
-    register = _RULES.decorator(name, lambda f: RuleSpec(name, f, validate, defaults), replace)
+    that depend on the scenario), applied wherever the scenario does not set them; `requires`
+    {dotted key: (value, why)} the settings it cannot fly without: implied where the scenario does not
+    set them, and a scenario that sets another value is refused in one line saying why."""
+    register = _RULES.decorator(name, lambda f: RuleSpec(name, f, validate, defaults, requires), replace)
     return register if factory is None else register(factory)
 
 
@@ -224,10 +232,25 @@ def implied_settings(tree: dict) -> dict[str, Any]:
     if method == "none" or not isinstance(method, str):
         return {}
     spec = _RULES.get(method)
-    if spec.defaults is None:
-        return {}
-    table = spec.defaults(copy.deepcopy(tree)) if callable(spec.defaults) else spec.defaults
+    table = {} if spec.defaults is None else (spec.defaults(copy.deepcopy(tree)) if callable(spec.defaults)
+                                              else dict(spec.defaults))
+    table.update({key: value for key, (value, _) in (spec.requires or {}).items()})
     return {key: copy.deepcopy(value) for key, value in table.items() if not _written(tree, key)}
+
+
+def check_requirements(tree: dict) -> None:
+    """One-line `ConfigError` naming the key when the scenario sets a value other than one its rule
+    (`avoidance.method`) `requires`."""
+    method = tree.get("avoidance", {}).get("method", "none")
+    if method == "none" or not isinstance(method, str):
+        return
+    for key, (value, why) in (_RULES.get(method).requires or {}).items():
+        node: Any = tree
+        for part in key.split("."):
+            node = node.get(part) if isinstance(node, dict) else None
+        if node is not None and node != value:
+            raise ConfigError(f"{key}: avoidance.method = {json.dumps(method)} needs {json.dumps(value)} ({why}), "
+                              f"got {json.dumps(node)} (set {key} = {json.dumps(value)})")
 
 
 def avoidance_rule(name: str) -> RuleSpec:

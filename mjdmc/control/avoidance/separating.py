@@ -163,6 +163,10 @@ class Separating:
     """Planes between the agents' plans and tangent planes to the obstacles, at the sampled horizon steps."""
 
     wants_predictions = True
+    #: the tilt rows ten times stiffer than the DMC's default: a relaxation s moves the tilt bound by
+    #: s / 10000 rad against the planes' s / 100 to s / 10 m (docs/avoidance.md, "Under delay, loss, noise
+    #: and wind": the tilt of the disturbed swaps)
+    tilt_stiffness = 10000.0
 
     def __init__(self, config, context: RuleContext):
         p = {**DEFAULTS, **config.params}
@@ -411,4 +415,11 @@ def _fallback_direction(gap_now: np.ndarray, i: np.ndarray, j: np.ndarray) -> np
     return np.where(length[:, None] > 0, gap_now / np.where(length > 0, length, 1.0)[:, None], by_index)
 
 
-register_avoidance_rule("separating", Separating, validate=check_separating, defaults=separating_defaults)
+#: what the rule cannot fly without (docs/avoidance.md, "What the method needs"): its planes lie between
+#: the agents' plans, which u_mpc(0) = 0 leaves without the state feedback's pull at the start
+REQUIRED = {"control.initial_input": ("hold", "its planes lie between the agents' plans, which u_mpc(0) = 0 "
+                                              "leaves without the state feedback's pull at the start: "
+                                              "docs/avoidance.md")}
+
+register_avoidance_rule("separating", Separating, validate=check_separating, defaults=separating_defaults,
+                        requires=REQUIRED)

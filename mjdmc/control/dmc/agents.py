@@ -49,10 +49,10 @@ from mjdmc.plant.state import AgentStates
 #: the tilt rows bound the predicted tilt at the horizon steps `sampled_steps(n_p, TILT_STEP_GROWTH)`
 #: (27 of 180: every step of the first 0.5 s, then at growing spacing; docs/avoidance.md)
 TILT_STEP_GROWTH = 0.2
-#: the tilt rows' scale: where a problem's rows conflict, the kernel's least uniform relaxation s relaxes
-#: them by s / 10000 [rad] only (the separating rule's first rows by s / 100 [m], its last by s / 10), so
-#: that the tilt bound holds while the plane rows give (docs/avoidance.md, "Tilt rows")
-TILT_STIFFNESS = 10000.0
+#: the tilt rows' scale, unless the rule declares its own (`AvoidanceRule.tilt_stiffness`): where a
+#: problem's rows conflict, the kernel's least uniform relaxation s relaxes them by s / 1000 [rad] only, so
+#: that the tilt bound holds while the rule's rows give (docs/avoidance.md, "Tilt rows")
+TILT_STIFFNESS = 1000.0
 #: the solver counters `step` adds to, per agent (`mjdmc.control.protocol.COUNTERS`)
 SOLVER_COUNTERS = ("constrained", "softened", "inexact", "qp_calls", "newton_iterations")
 #: called with each group of constrained problems before it is solved, and the team indices of the
@@ -79,13 +79,15 @@ class DmcAgents:
     """The DMC of N agents sharing one `DmcDesign`, stepped in any subsets (module docstring)."""
 
     def __init__(self, design: DmcDesign, starts: np.ndarray, *, sends_plans: bool = False,
-                 coupled_rows: bool = False, bound: str = "prediction", problem_hook: ProblemHook | None = None):
+                 coupled_rows: bool = False, bound: str = "prediction", problem_hook: ProblemHook | None = None,
+                 tilt_stiffness: float = TILT_STIFFNESS):
         """`starts` (N, 4): start poses (x, y, z, psi); `sends_plans`: the agents broadcast their plans
         (`plans`; a rule that wants predictions); `coupled_rows`: the rows may couple x, y and z (then
         the compiled kernel, where a route uses it, is loaded here, not in the first step); `bound`:
         what the rows bound (`AvoidanceConfig.bound`): "prediction", y_hat = free + G du, or "moves",
         the moves' own effect from the measured output, y_m + G du; `problem_hook`: called with each group
-        of constrained problems before it is solved (`ProblemHook`)."""
+        of constrained problems before it is solved (`ProblemHook`); `tilt_stiffness`: the tilt rows'
+        scale (`TILT_STIFFNESS`, or the rule's own)."""
         self.design = design
         self.config = config = design.config
         self.kernel = config.kernel
@@ -103,6 +105,7 @@ class DmcAgents:
                               "cumulative changes; it cannot be combined with a rule that broadcasts plans "
                               "(avoidance.method; set control.rate_bounds = \"command\")")
         self.bound = bound
+        self.tilt_stiffness = float(tilt_stiffness)
         #: each agent's setpoint (4.4) for the current instant (the reading setpoint_start = "previous")
         self._setpoint_now = starts.copy()
         #: the later moves du_2 .. du_nu of each agent's and axis' last solution (N, 4, n_u - 1)
@@ -151,7 +154,7 @@ class DmcAgents:
             if cfg.tilt_limit is not None:
                 s = axis_states(own)
                 tilt = TiltRows(self._tilt.G, self._tilt.free_response((s["x"], s["y"]), self.u_mpc[agents, :2]),
-                                cfg.tilt_limit, TILT_STIFFNESS)
+                                cfg.tilt_limit, self.tilt_stiffness)
             planned = None
             if self._around_plan:
                 planned = np.concatenate([self._planned[agents], np.zeros((A, 4, 1))], axis=2)

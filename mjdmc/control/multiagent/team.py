@@ -44,7 +44,7 @@ import numpy as np
 
 from mjdmc.control.avoidance import AvoidanceConfig, AvoidanceRule, Knowledge, RuleContext, avoidance_rule
 from mjdmc.control.avoidance.rules import MovingSpheres, OutputRows
-from mjdmc.control.dmc.agents import SOLVER_COUNTERS, DmcAgents, ProblemHook, timer
+from mjdmc.control.dmc.agents import SOLVER_COUNTERS, TILT_STIFFNESS, DmcAgents, ProblemHook, timer
 from mjdmc.control.dmc.config import DmcConfig
 from mjdmc.control.dmc.design import DmcDesign
 from mjdmc.control.feedback.state_feedback import StateFeedback, design_feedback
@@ -89,6 +89,7 @@ class DmcTeam:
         #: each agent's DMC: predictions, inputs, setpoints, planned moves, solvers
         self.dmc = DmcAgents(design, self.start, sends_plans=self._sends_prediction,
                              coupled_rows=rule is not None and getattr(rule, "couples_axes", True), bound=bound,
+                             tilt_stiffness=getattr(rule, "tilt_stiffness", TILT_STIFFNESS),
                              problem_hook=problem_hook)
         #: information state (x, y, psi) of the "information_state" reading of (4.3)
         self.information = self.start[:, [0, 1, 3]].copy()
