@@ -502,7 +502,6 @@ def scenario_from_tree(tree: dict) -> Scenario:
     check_name(tree["name"])
     tree = copy.deepcopy(tree)
     normalise_aliases(tree)
-    check_requirements(tree)  # what the rule cannot fly without, where the scenario sets another value
     method_defaults = implied_settings(tree)  # the rule's defaults, where the scenario sets nothing
     for key, value in method_defaults.items():
         apply_override(tree, key.split("."), value)
@@ -527,6 +526,7 @@ def scenario_from_tree(tree: dict) -> Scenario:
     altitudes(n, formation.altitude, formation.altitude_step)
     avoidance = from_table(AvoidanceConfig, tree.get("avoidance", {}))
     avoidance.validate(n)
+    check_requirements(tree)  # what the rule cannot fly without, where the scenario sets another value
     plant_capabilities(scenario.plant)  # validates the name against the registered plants
     sensing, communication, faults, aero = _realism(tree, n, control.sample_time, scenario.plant)
     obstacles = tuple(from_table(Obstacle, o) for o in tree.get("obstacles", []))

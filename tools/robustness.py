@@ -59,7 +59,8 @@ def noise(position: float) -> list[str]:
             f"sensing.attitude_noise={position / 5:g}", f"sensing.rate_noise={position / 5:g}", "sensing.rate=10"]
 
 #: the separating rule as the swarm scenarios fly it (ours; docs/avoidance.md)
-SEPARATING = ("avoidance.method=separating", "avoidance.neighbours=range", "control.tilt_limit=0.3")
+SEPARATING = ("avoidance.method=separating", "avoidance.neighbours=range", "control.tilt_limit=0.3",
+              "control.initial_input=hold")  # the hold input the rule requires (thesis/case2 writes "zero")
 SWAP = "swarm/circle16"  # the 16-agent antipodal swap on a circle (scenarios/swarm/)
 AIR = ["physics.drag=true", "physics.ground_effect=true", "physics.downwash=true"]
 FAULT = 'faults=[{{agent = 1, time = 10.0, kind = "{}"}}]'

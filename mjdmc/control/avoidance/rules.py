@@ -31,7 +31,6 @@ returns one.  The scenario loader applies each key the user did not write
 from __future__ import annotations
 
 import copy
-import json
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any, Protocol
@@ -249,8 +248,15 @@ def check_requirements(tree: dict) -> None:
         for part in key.split("."):
             node = node.get(part) if isinstance(node, dict) else None
         if node is not None and node != value:
-            raise ConfigError(f"{key}: avoidance.method = {json.dumps(method)} needs {json.dumps(value)} ({why}), "
-                              f"got {json.dumps(node)} (set {key} = {json.dumps(value)})")
+            raise ConfigError(f"{key}: avoidance.method = {_toml(method)} needs {_toml(value)} ({why}), "
+                              f"got {_toml(node)} (set {key} = {_toml(value)})")
+
+
+def _toml(value: Any) -> str:
+    """A value as a scenario file writes it: strings in double quotes, booleans in lower case."""
+    if isinstance(value, str):
+        return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    return str(value).lower() if isinstance(value, bool) else repr(value)
 
 
 def avoidance_rule(name: str) -> RuleSpec:
