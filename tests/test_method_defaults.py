@@ -13,7 +13,7 @@ from mjdmc.errors import ConfigError
 from mjdmc.scenario import load_scenario
 
 #: what the method sets in a scenario that writes none of it: its defaults and what it requires
-IMPLIED = {**SET, "control.initial_input": "hold"}
+IMPLIED = {**SET, "control.initial_input": "hold", "avoidance.bound": "prediction"}
 
 METHOD_ONLY = """name = "two"
 duration = 1.0
@@ -59,7 +59,8 @@ def test_what_the_user_writes_wins_in_the_file_and_by_set(tmp_path):
     text = METHOD_ONLY.replace('method = "separating"', 'method = "separating"\nneighbours = "graph"')
     s = load_scenario(_file(tmp_path, text), ["physics.mixer=clip"])
     assert s.mixer == "clip" and s.avoidance.neighbours == "graph" and s.control.tilt_limit == 0.3
-    assert s.method_defaults == {"control.tilt_limit": 0.3, "control.initial_input": "hold"}
+    assert s.method_defaults == {"control.tilt_limit": 0.3, "control.initial_input": "hold",
+                                 "avoidance.bound": "prediction"}
 
 
 @pytest.mark.parametrize("disturbance", [
@@ -83,7 +84,8 @@ def test_a_formation_by_consensus_also_gets_the_information_state_reading(tmp_pa
     assert s.control.consensus == "information_state" and s.method_defaults["control.consensus"] == "information_state"
     assert load_scenario(_file(tmp_path, ring), ["control.consensus=normalised"]).control.consensus == "normalised"
     # the thesis' files write their reading (4.3) themselves: flown with the method, they keep it
-    flown = load_scenario("thesis/case2", ["avoidance.method=separating", "control.initial_input=hold"])
+    flown = load_scenario("thesis/case2", ["avoidance.method=separating", "control.initial_input=hold",
+                                           "avoidance.bound=prediction"])
     assert flown.control.consensus == "euler_step"
 
 
@@ -95,9 +97,16 @@ def test_a_thesis_file_that_starts_the_mpc_from_zero_is_refused_by_the_method_in
     message = str(error.value)
     assert message.startswith('control.initial_input: avoidance.method = "separating" needs "hold"')
     assert message.endswith('got "zero" (set control.initial_input = "hold")') and "\n" not in message
-    assert load_scenario("thesis/case2", ["avoidance.method=separating", "control.initial_input=hold"]) \
-        .control.initial_input == "hold"
-    assert load_scenario("thesis/case2").control.initial_input == "zero"  # the thesis' own method keeps it
+    with pytest.raises(ConfigError, match=r'^avoidance.bound: avoidance.method = "separating" needs "prediction" '
+                                          r'.* got "moves" \(set avoidance.bound = "prediction"\)$'):
+        load_scenario("thesis/case2", ["avoidance.method=separating", "control.initial_input=hold"])
+    flown = load_scenario("thesis/case2", ["avoidance.method=separating", "control.initial_input=hold",
+                                           "avoidance.bound=prediction"])
+    assert flown.control.initial_input == "hold" and flown.avoidance.bound == "prediction"
+    assert flown.method_defaults == {k: v for k, v in IMPLIED.items() if k != "control.consensus"
+                                     and k not in ("control.initial_input", "avoidance.bound")}
+    original = load_scenario("thesis/case2")  # the thesis' own method keeps its readings
+    assert original.control.initial_input == "zero" and original.avoidance.bound == "moves"
 
 
 def test_the_refusal_exits_2_and_writes_nothing(tmp_path, capsys):
@@ -172,7 +181,8 @@ def test_scenario_json_and_metrics_json_record_the_settings_in_effect(tmp_path):
     assert main(["run", str(_file(tmp_path)), "--out", str(out), "--quiet", "--set", "control.tilt_limit=0.25"]) == 0
     resolved = json.loads((out / "scenario.json").read_text())
     metrics = json.loads((out / "metrics.json").read_text())
-    expected = {"physics.mixer": "attitude", "avoidance.neighbours": "range", "control.initial_input": "hold"}
+    expected = {"physics.mixer": "attitude", "avoidance.neighbours": "range", "control.initial_input": "hold",
+                "avoidance.bound": "prediction"}
     assert resolved["method_defaults"] == expected and metrics["method_defaults"] == expected
     assert resolved["mixer"] == "attitude" and resolved["avoidance"]["neighbours"] == "range"
     assert resolved["control"]["tilt_limit"] == 0.25  # the user's, not the method's

@@ -128,7 +128,8 @@ def test_the_agents_read_moving_spheres_with_the_sensing_noise_and_only_within_r
     np.testing.assert_array_equal(again[0], readings[0][0])  # seeded
     from mjdmc.control.multiagent.team import dmc_controller
 
-    scenario = load_scenario("thesis/baseline", ["avoidance.method=separating", "control.initial_input=hold"])
+    scenario = load_scenario("thesis/baseline", ["avoidance.method=separating", "control.initial_input=hold",
+                                                  "avoidance.bound=prediction"])
     scenario = dataclasses.replace(scenario, starts=scene.starts[:, :4].tolist(), adjacency=((0, 1), (1, 0)),
                                    formation=dataclasses.replace(scenario.formation, shape="ring"))
     team = dmc_controller(scenario, scene)

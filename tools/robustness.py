@@ -58,9 +58,10 @@ def noise(position: float) -> list[str]:
     return [f"sensing.position_noise={position:g}", f"sensing.velocity_noise={position:g}",
             f"sensing.attitude_noise={position / 5:g}", f"sensing.rate_noise={position / 5:g}", "sensing.rate=10"]
 
-#: the separating rule as the swarm scenarios fly it (ours; docs/avoidance.md)
+#: the separating rule as the swarm scenarios fly it (ours; docs/avoidance.md), on the readings it requires
+#: (thesis/case2 writes "zero" and "moves": docs/avoidance.md, "What the method needs")
 SEPARATING = ("avoidance.method=separating", "avoidance.neighbours=range", "control.tilt_limit=0.3",
-              "control.initial_input=hold")  # the hold input the rule requires (thesis/case2 writes "zero")
+              "control.initial_input=hold", "avoidance.bound=prediction")
 SWAP = "swarm/circle16"  # the 16-agent antipodal swap on a circle (scenarios/swarm/)
 AIR = ["physics.drag=true", "physics.ground_effect=true", "physics.downwash=true"]
 FAULT = 'faults=[{{agent = 1, time = 10.0, kind = "{}"}}]'

@@ -416,9 +416,12 @@ def _fallback_direction(gap_now: np.ndarray, i: np.ndarray, j: np.ndarray) -> np
 
 
 #: what the rule cannot fly without (docs/avoidance.md, "What the method needs"): its planes lie between
-#: the agents' plans, which u_mpc(0) = 0 leaves without the state feedback's pull at the start
+#: the agents' plans, which u_mpc(0) = 0 leaves without the state feedback's pull at the start, and its
+#: rows hold on the predicted positions, free response included
 REQUIRED = {"control.initial_input": ("hold", "its planes lie between the agents' plans, which u_mpc(0) = 0 "
                                               "leaves without the state feedback's pull at the start: "
+                                              "docs/avoidance.md"),
+            "avoidance.bound": ("prediction", "its rows hold on the predicted positions, free response included: "
                                               "docs/avoidance.md")}
 
 register_avoidance_rule("separating", Separating, validate=check_separating, defaults=separating_defaults,
