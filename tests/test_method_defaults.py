@@ -31,6 +31,18 @@ start = [4.0, 0.0, 0.0, 0.0]
 """
 
 
+class Quiet:
+    """A rule that poses no rows: what the tests below register under names of their own."""
+
+    wants_predictions = False
+
+    def __init__(self, config, context):
+        pass
+
+    def rows(self, knowledge):
+        return OutputRows.none()
+
+
 @pytest.fixture(autouse=True)
 def _rules_registered_here_are_removed_after_each_test():
     """The rules this module registers leave the (process-global) registry with their test, so that a later
@@ -117,15 +129,6 @@ def test_the_refusal_exits_2_and_writes_nothing(tmp_path, capsys):
 
 
 def test_a_users_rule_declares_what_it_requires(tmp_path):
-    class Quiet:
-        wants_predictions = False
-
-        def __init__(self, config, context):
-            pass
-
-        def rows(self, knowledge):
-            return OutputRows.none()
-
     register_avoidance_rule("quiet_requires", Quiet, replace=True,
                             requires={"control.tilt_limit": (0.2, "it is tested there")})
     s = load_scenario(_file(tmp_path), ["avoidance.method=quiet_requires"])
@@ -145,15 +148,6 @@ def test_the_thesis_cases_imply_nothing(name):
 
 
 def test_a_users_rule_declares_its_defaults_as_a_table_or_a_function(tmp_path):
-    class Quiet:
-        wants_predictions = False
-
-        def __init__(self, config, context):
-            pass
-
-        def rows(self, knowledge):
-            return OutputRows.none()
-
     register_avoidance_rule("quiet_table", Quiet, defaults={"control.tilt_limit": 0.2}, replace=True)
     register_avoidance_rule("quiet_function", Quiet, replace=True,
                             defaults=lambda tree: {"physics.mixer": "attitude" if "sensing" in tree else "clip"})
@@ -165,12 +159,6 @@ def test_a_users_rule_declares_its_defaults_as_a_table_or_a_function(tmp_path):
 
 
 def test_a_rules_bad_default_is_a_one_line_error_naming_the_key(tmp_path):
-    class Quiet:
-        wants_predictions = False
-
-        def __init__(self, config, context):
-            pass
-
     register_avoidance_rule("bad_default", Quiet, defaults={"control.tilt_limit": "steep"}, replace=True)
     with pytest.raises(Exception, match="control.tilt_limit: expected a number, got 'steep'"):
         load_scenario(_file(tmp_path), ["avoidance.method=bad_default"])

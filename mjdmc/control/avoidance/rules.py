@@ -214,42 +214,46 @@ def register_avoidance_rule(name: str, factory: RuleFactory | None = None, *, va
     return register if factory is None else register(factory)
 
 
-def _written(tree: dict, key: str) -> bool:
-    """Whether the dotted `key` is in the scenario tree (the user wrote it, in the file or by --set)."""
+def _written(tree: dict, key: str) -> tuple[bool, Any]:
+    """Whether the dotted `key` is in the scenario tree (the user wrote it, in the file or by --set),
+    and its value there (None if not)."""
     node: Any = tree
     for part in key.split("."):
         if not isinstance(node, dict) or part not in node:
-            return False
+            return False, None
         node = node[part]
-    return True
+    return True, node
+
+
+def _rule_of(tree: dict) -> RuleSpec | None:
+    """The registered rule the scenario tree names (`avoidance.method`), None for "none"."""
+    method = tree.get("avoidance", {}).get("method", "none")
+    return None if method == "none" or not isinstance(method, str) else _RULES.get(method)
 
 
 def implied_settings(tree: dict) -> dict[str, Any]:
     """{dotted key: value} of the settings the scenario's rule (`avoidance.method`) implies and the tree
     does not set: what the user wrote always wins.  A rule without defaults, or no rule: {}."""
-    method = tree.get("avoidance", {}).get("method", "none")
-    if method == "none" or not isinstance(method, str):
+    spec = _rule_of(tree)
+    if spec is None:
         return {}
-    spec = _RULES.get(method)
     table = {} if spec.defaults is None else (spec.defaults(copy.deepcopy(tree)) if callable(spec.defaults)
                                               else dict(spec.defaults))
     table.update({key: value for key, (value, _) in (spec.requires or {}).items()})
-    return {key: copy.deepcopy(value) for key, value in table.items() if not _written(tree, key)}
+    return {key: copy.deepcopy(value) for key, value in table.items() if not _written(tree, key)[0]}
 
 
 def check_requirements(tree: dict) -> None:
     """One-line `ConfigError` naming the key when the scenario sets a value other than one its rule
     (`avoidance.method`) `requires`."""
-    method = tree.get("avoidance", {}).get("method", "none")
-    if method == "none" or not isinstance(method, str):
+    spec = _rule_of(tree)
+    if spec is None or not spec.requires:
         return
-    for key, (value, why) in (_RULES.get(method).requires or {}).items():
-        node: Any = tree
-        for part in key.split("."):
-            node = node.get(part) if isinstance(node, dict) else None
-        if node is not None and node != value:
-            raise ConfigError(f"{key}: avoidance.method = {_toml(method)} needs {_toml(value)} ({why}), "
-                              f"got {_toml(node)} (set {key} = {_toml(value)})")
+    for key, (value, why) in spec.requires.items():
+        written, given = _written(tree, key)
+        if written and given != value:
+            raise ConfigError(f"{key}: avoidance.method = {_toml(spec.name)} needs {_toml(value)} ({why}), "
+                              f"got {_toml(given)} (set {key} = {_toml(value)})")
 
 
 def _toml(value: Any) -> str:
