@@ -193,8 +193,9 @@ def test_cbf_obstacle_takes_the_whole_bound_and_brakes_alone():
 
 def test_bvc_face_is_the_bisector_moved_in_by_r_s():
     """Agents at x = 0 and x = 4: the Voronoi face is x = 2; agent 0's buffered cell x <= 2 - r_s, agent 1's
-    x >= 2 + r_s, at every constrained step; a sphere (centre (0, 5, 0), radius 1) bounds y <= 5 - 1 - r_s."""
-    r = rule("bvc", centers=[0, 5, 0], radii=[1.0])
+    x >= 2 + r_s, at every constrained step; a sphere (centre (0, 5, 0), radius 1) bounds y <= 5 - 1 - r_s
+    (the paper's cell: margin 0)."""
+    r = rule("bvc", centers=[0, 5, 0], radii=[1.0], margin=0.0)
     rows = r.rows(knowledge(0.0, [[0, 0, 0], [4, 0, 0]], centers=[0, 5, 0], radii=[1.0]))
     zero = rows.agent == 0
     faces = {tuple(np.round(w, 12)): lo for w, lo in zip(rows.weights[zero], rows.lower[zero])}
@@ -207,17 +208,83 @@ def test_bvc_face_is_the_bisector_moved_in_by_r_s():
     assert np.array_equal(rows.first, rows.last)
 
 
-def test_bvc_cells_keep_two_agents_apart():
-    """Any two points of the two buffered cells are at least 2 r_s apart (random points, projected into them)."""
+@pytest.mark.parametrize("params, buffer", [({"margin": 0.0}, R_S), ({}, R_S + 0.1)])
+def test_bvc_cells_keep_two_agents_apart(params, buffer):
+    """Any two points of the two buffered cells are at least 2 (r_s + margin) apart (random pairs); the
+    default margin is 0.1 m."""
     rng = np.random.default_rng(0)
     for _ in range(50):
         p = rng.normal(size=(2, 3)) * 3
-        r = rule("bvc")
+        r = rule("bvc", **params)
         rows = r.rows(knowledge(0.0, p))
         n0, lo0 = rows.weights[rows.agent == 0][0], rows.lower[rows.agent == 0][0]
         n1, lo1 = rows.weights[rows.agent == 1][0], rows.lower[rows.agent == 1][0]
         assert np.allclose(n0, -n1)
-        assert lo0 + lo1 == pytest.approx(2 * R_S)  # n0 . (y0 - y1) >= lo0 + lo1 = 2 r_s
+        assert lo0 + lo1 == pytest.approx(2 * buffer)  # n0 . (y0 - y1) >= lo0 + lo1
+
+
+def _late_knowledge(time: float, own, sent, stamps) -> Knowledge:
+    """Two agents at `own` (2, 3) now, each holding the other's message `sent` (2, 3) of time `stamps` (2,)."""
+    own, sent = np.asarray(own, float), np.asarray(sent, float)
+    inbox = Inbox(np.array([0, 1]), np.array([1, 0]), sent[[1, 0]], np.zeros(2), np.asarray(stamps, float)[[1, 0]])
+    return Knowledge(np.arange(2), time, own, np.zeros((2, 3)), np.repeat(own[:, :, None], 180, axis=2), inbox,
+                     np.zeros((0, 3)), np.zeros(0))
+
+
+def _face(rows, agent):
+    first = np.flatnonzero(rows.agent == agent)[0]
+    return rows.weights[first], rows.lower[first]
+
+
+def test_bvc_pairs_a_late_position_with_the_agents_own_of_the_same_stamp():
+    """Messages two periods late: each agent's face is the bisector of the two positions *sent at that stamp*
+    (written out here), so the two faces are one plane 2 (r_s + margin) wide; paired with its position now
+    instead (`sync_periods` = 0) each agent's face lies on a bisector of its own."""
+    track = np.array([[[0.0, 0, 5], [4.0, 0, 5]], [[0.3, 0, 5], [3.8, 0.2, 5]], [[0.6, 0.1, 5], [3.6, 0.4, 5]]])
+    for sync, same_plane in [(20, True), (0, False)]:
+        r = rule("bvc", margin=0.1, sync_periods=sync)
+        for k in range(3):  # positions of periods 0, 1, 2; from period 2 on the messages are those of period 0
+            stamps = [0.0, 0.0] if k == 2 else [k * DT, k * DT]
+            sent = track[0] if k == 2 else track[k]
+            rows = r.rows(_late_knowledge(k * DT, track[k], sent, stamps))
+        (n0, lo0), (n1, lo1) = _face(rows, 0), _face(rows, 1)
+        if same_plane:
+            p, q = track[0]
+            n = (p - q) / np.linalg.norm(p - q)
+            np.testing.assert_allclose(n0, n, atol=1e-12)
+            assert lo0 == pytest.approx(n @ (p + q) / 2 + R_S + 0.1)
+            np.testing.assert_allclose(n1, -n, atol=1e-12)
+            assert lo0 + lo1 == pytest.approx(2 * (R_S + 0.1))
+        else:
+            assert not np.allclose(n0, -n1)  # two different planes
+
+
+def test_bvc_keeps_its_position_now_for_a_message_older_than_its_history():
+    r = rule("bvc", margin=0.1, sync_periods=2)
+    now = np.array([[0.5, 0, 5], [3.5, 0, 5]])
+    for k in range(3):
+        rows = r.rows(_late_knowledge(k * DT, now if k == 2 else now * 0 + [[0.0, 0, 5], [4.0, 0, 5]],
+                                      [[0.0, 0, 5], [4.0, 0, 5]], [0.0, 0.0]))
+    n0, lo0 = _face(rows, 0)  # the message is 2 periods old: beyond a history of 2, so i's position now
+    p, q = now[0], np.array([4.0, 0, 5])
+    n = (p - q) / np.linalg.norm(p - q)
+    np.testing.assert_allclose(n0, n, atol=1e-12)
+    assert lo0 == pytest.approx(n @ (p + q) / 2 + R_S + 0.1)
+
+
+def test_bvc_never_takes_a_stale_slot_of_its_history_for_the_stamp():
+    """An agent that skipped a period holds no position of that stamp: its ring slot still holds an older
+    period's, which must not be taken for it (the position now is used)."""
+    r = rule("bvc", margin=0.1, sync_periods=2)
+    other = [[0.0, 0, 5], [4.0, 0, 5]]
+    for k, own in [(0, [[-1.0, 0, 5], [4.0, 0, 5]]), (1, other)]:
+        r.rows(_late_knowledge(k * DT, own, other, [k * DT] * 2))
+    now = np.array([[0.5, 0, 5], [3.5, 0, 5]])  # period 3, the messages of period 2 (not stepped then)
+    n0, lo0 = _face(r.rows(_late_knowledge(3 * DT, now, other, [2 * DT] * 2)), 0)
+    p, q = now[0], np.array([4.0, 0, 5])
+    n = (p - q) / np.linalg.norm(p - q)
+    np.testing.assert_allclose(n0, n, atol=1e-12)
+    assert lo0 == pytest.approx(n @ (p + q) / 2 + R_S + 0.1)
 
 
 # -- parameters ----------------------------------------------------------------------------------------------------
@@ -270,12 +337,28 @@ def test_bad_params_are_one_line_errors_naming_the_key(tmp_path, method, overrid
     assert message.startswith(key + ":") and "\n" not in message
 
 
-@pytest.mark.parametrize("method", ["orca", "cbf", "bvc"])
-def test_the_method_brings_the_arena_settings(tmp_path, method):
+@pytest.mark.parametrize("method, route", [("orca", "daqp"), ("cbf", "compiled"), ("bvc", "compiled")])
+def test_the_method_brings_the_arena_settings(tmp_path, method, route):
     s = swap4(tmp_path, method)
-    assert s.method_defaults == {"physics.mixer": "attitude", "control.tilt_limit": 0.3,
-                                 "avoidance.neighbours": "range", "control.coupled_solver": "daqp"}
-    assert s.control.coupled_solver == "daqp" and s.avoidance.neighbours == "range"
+    expected = {"physics.mixer": "attitude", "control.tilt_limit": 0.3, "avoidance.neighbours": "range",
+                "control.initial_input": "hold", "avoidance.bound": "prediction"}
+    assert s.method_defaults == {**expected, **({"control.coupled_solver": "daqp"} if route == "daqp" else {})}
+    assert s.control.coupled_route == route and s.avoidance.neighbours == "range"
+
+
+@pytest.mark.parametrize("method", ["orca", "cbf", "bvc"])
+@pytest.mark.parametrize("key, value", [("control.initial_input", '"zero"'), ("avoidance.bound", '"moves"')])
+def test_a_scenario_that_writes_another_reading_is_refused(tmp_path, method, key, value):
+    path = tmp_path / "swap4.toml"
+    section, name = key.split(".")
+    text = SWAP4.format(duration=12.0, method=method)
+    text = text.replace(f"[{section}]\n", f"[{section}]\n{name} = {value}\n") if f"[{section}]" in text \
+        else text + f"[{section}]\n{name} = {value}\n"
+    path.write_text(text)
+    with pytest.raises(ConfigError) as err:
+        load_scenario(path)
+    message = str(err.value)
+    assert message.startswith(f"{key}:") and "\n" not in message and method in message
 
 
 # -- flown in MuJoCo -----------------------------------------------------------------------------------------------
@@ -308,8 +391,9 @@ def test_cbf_keeps_the_swap_apart_and_escapes_its_deadlock_downwards(tmp_path):
 
 def test_bvc_is_safe_but_stops_short_in_the_symmetric_swap(tmp_path):
     """The buffered cells keep the four agents apart, but without the paper's deadlock heuristic (not flown
-    here) they stall at the centre: each agent's goal lies across its neighbours' faces."""
+    here) they stall at the centre: each agent's goal lies across its neighbours' faces.  The cells' floor is
+    2 (r_s + margin), 1.7 m: the default margin keeps the DMC's landing off its prediction above 2 r_s."""
     m = simulate(swap4(tmp_path, "bvc")).metrics
-    assert m["min_pair_distance_m"] >= 2 * R_S - 0.01  # the cells' floor: 2 r_s, less the DMC's prediction error
+    assert m["min_pair_distance_m"] >= 2 * R_S
     assert m["quad_contacts"] == 0
     assert m["final_formation_error_m"] > 2.0

@@ -113,3 +113,60 @@ def test_plain_mode_with_rows_and_a_failing_qp_is_a_one_line_simulation_error():
     with pytest.raises(SimulationError) as err:
         solve_moves(_batch(rows), [_FailingSlot()], KernelSettings(barrier_weight=0.0))
     assert str(err.value) == "QP solver failed on an unbounded problem with output constraints"
+
+
+class _SofteningSlotWithFailingQp:
+    """The relaxation LP of a real problem slot, and a QP backend that never finds a solution."""
+
+    qp = _FailingQp()
+
+    def __init__(self):
+        from mjdmc.control.optimization.kernel import ProblemSlot
+
+        self._slot = ProblemSlot("daqp")
+
+    def least_relaxation(self, C, low, high, lower, upper):
+        return self._slot.least_relaxation(C, low, high, lower, upper)
+
+
+def test_a_softened_problem_whose_qp_fails_is_counted_as_a_failure_too(monkeypatch):
+    """Rows that no move meets (x0 >= 0.3 and x0 <= 0.1) are softened; the Newton step towards the optimum
+    (0.5, -0.5) leaves the relaxed rows, no active-set guess is verified (patched out, so the backend
+    decides), and the backend's QP fails: the status stays "softened", and `failed` says that the last
+    feasible iterate was kept (what `qp_failures` counts)."""
+    from mjdmc.control.optimization import kernel
+
+    monkeypatch.setattr(kernel, "verified_solution", lambda H, g, C, low, high: (
+        np.zeros_like(g), np.zeros(len(g), dtype=bool), None))
+    rows = (np.array([[[1.0, 0.0], [1.0, 0.0]]]), np.array([[0.3, -np.inf]]), np.array([[np.inf, 0.1]]))
+    out = solve_moves(_batch(rows), [_SofteningSlotWithFailingQp()])
+    assert out.status == ["softened"] and out.relaxation[0] > 0.09
+    assert out.failed.tolist() == [True] and out.qp_calls.tolist() == [1]
+
+
+def test_a_problem_solved_without_failure_is_not_counted():
+    from mjdmc.control.optimization.kernel import ProblemSlot
+
+    rows = (np.array([[[1.0, 0.0], [1.0, 0.0]]]), np.array([[0.3, -np.inf]]), np.array([[np.inf, 0.1]]))
+    out = solve_moves(_batch(rows), [ProblemSlot("daqp")])
+    assert out.status == ["softened"] and out.failed.tolist() == [False]
+
+
+def test_hard_mode_failure_is_counted():
+    from mjdmc.control.optimization.kernel import KernelSettings
+
+    rows = (np.array([[[1.0, 0.0]]]), np.array([[-1.0]]), np.array([[1.0]]))
+    out = solve_moves(_batch(rows), [_FailingSlot()], KernelSettings(mode="hard"))
+    assert out.failed.tolist() == [True]
+
+
+def test_the_compiled_route_counts_a_newton_system_it_cannot_factor_as_a_failure():
+    """A Hessian that is not positive definite: the compiled kernel keeps its start, says "inexact", and
+    `failed` is set (the team's `qp_failures`)."""
+    from mjdmc.control.optimization.compiled import solve_moves_compiled
+
+    batch = _batch()
+    bad = MoveBatch(-batch.hessian, batch.linear, batch.lower, batch.upper)
+    out = solve_moves_compiled(bad)
+    assert out.status == ["inexact"] and out.failed.tolist() == [True]
+    assert solve_moves_compiled(batch).failed.tolist() == [False]

@@ -258,6 +258,25 @@ def test_a_deadlocked_pair_turns_its_plane_about_z_and_both_pass_on_their_right(
     assert counts[19, 0] == 1
 
 
+def test_a_pair_stuck_one_above_the_other_turns_its_plane_too():
+    """A plane between an agent and the one right above it (a vertical normal, which a turn about z leaves
+    as it is) tilts by the largest angle the plans allow, the same plane for both."""
+    rule = make_rule(2, {"deadlock_time": 1.0, "deadlock_angle": 25.0, "deadlock_hold": 2.0})
+    positions, plans = _stuck_pair(0.0, (0.0, 1.6))  # agent 1 hovers 1.6 m above agent 0
+    for step in range(21):
+        rows = rule.rows(knowledge(positions, plans, time=0.05 * step))
+        wi, _, li = rows_of(rows, 0)
+        wj, _, lj = rows_of(rows, 1)
+        np.testing.assert_array_equal(wj, -wi)
+        if step < 19:
+            np.testing.assert_allclose(wi, [[0.0, 0, -1.0]] * len(wi), atol=1e-12)
+    cos = 1.5 / 1.6  # the largest angle (< 25 deg) that keeps both plans r_s from the plane
+    np.testing.assert_allclose(wi, [[0.0, np.sqrt(1 - cos * cos), -cos]] * len(wi), atol=1e-12)
+    midpoint = 0.5 * (positions[0] + positions[1])
+    assert np.all(wi @ (positions[0] - midpoint) >= R_S - 1e-12)
+    assert rows.deadlocks is not None
+
+
 def test_the_turn_is_capped_by_the_angle_and_never_makes_the_plans_infeasible():
     positions, plans = _stuck_pair(3.0)
     rule = make_rule(2, {"deadlock_time": 0.0, "deadlock_angle": 25.0, "deadlock_band": 2.0})

@@ -1,4 +1,4 @@
-"""The separating rule's plane geometry, piece by piece: the turn about z, the fallback normal of
+"""The separating rule's plane geometry, piece by piece: the deadlock turn, the fallback normal of
 plans that meet, and parameter bounds (mjdmc.control.avoidance.separating).  Written against what
 mutation testing found unguarded (docs/testing.md)."""
 
@@ -8,20 +8,53 @@ import pytest
 from test_separating import knowledge, make_rule  # the rule and what agents know, as its own tests build them
 
 from mjdmc.control.avoidance import AvoidanceConfig
-from mjdmc.control.avoidance.separating import Separating, _fallback_direction, _rotate_about_z
+from mjdmc.control.avoidance.separating import Separating, _fallback_direction, _turn_towards_right
 from mjdmc.errors import ConfigError
 
 
-def test_rotating_about_z_turns_any_normal_and_keeps_its_vertical_part():
+def _unit(v):
+    return v / np.linalg.norm(v, axis=1, keepdims=True)
+
+
+def test_a_horizontal_normal_turns_about_z():
+    """For a horizontal normal the turn is the rotation about the world's z axis (the matrix written out)."""
     rng = np.random.default_rng(7)
-    normal = rng.normal(size=(5, 3, 4))
-    angle = rng.uniform(-1.0, 1.0, size=(5, 4))
-    turned = _rotate_about_z(normal, np.cos(angle), np.sin(angle))
+    flat = rng.normal(size=(5, 3, 4))
+    flat[:, 2] = 0.0
+    normal = _unit(flat)
+    angle = rng.uniform(0.0, 0.8, size=(5, 4))
+    turned = _turn_towards_right(normal, np.cos(angle), np.sin(angle))
     for e in range(5):
         for k in range(4):
             c, s = np.cos(angle[e, k]), np.sin(angle[e, k])
             expected = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]]) @ normal[e, :, k]
             np.testing.assert_allclose(turned[e, :, k], expected, atol=1e-12)
+
+
+def test_any_normal_turns_by_the_whole_angle_towards_the_tipped_axis_cross_the_normal():
+    """A tilted or vertical normal turns by the whole angle (a turn about z would move a vertical one not
+    at all), in the plane of n and a x n (a = z + 0.1 n_z^2 x, np.cross here), and -n turns to minus the
+    same: both agents keep one plane."""
+    rng = np.random.default_rng(11)
+    normal = _unit(rng.normal(size=(6, 3, 3)))
+    normal[0, :, 0] = [0.0, 0.0, 1.0]  # one above the other
+    normal[1, :, 0] = [0.0, 0.0, -1.0]
+    normal[2, :, 0] = _unit(np.array([[0.1, 0.05, 1.0]]))[0]  # nearly so
+    angle = rng.uniform(0.1, 0.8, size=(6, 3))
+    cos, sin = np.cos(angle), np.sin(angle)
+    turned = _turn_towards_right(normal, cos, sin)
+    for e in range(6):
+        for k in range(3):
+            n = normal[e, :, k]
+            t = np.cross([0.1 * n[2] ** 2, 0.0, 1.0], n)
+            expected = cos[e, k] * n + sin[e, k] * t / np.linalg.norm(t)
+            np.testing.assert_allclose(turned[e, :, k], expected, atol=1e-12)
+            assert np.linalg.norm(turned[e, :, k]) == pytest.approx(1.0, abs=1e-12)
+            assert n @ turned[e, :, k] == pytest.approx(cos[e, k], abs=1e-12)  # the whole angle
+    np.testing.assert_allclose(_turn_towards_right(-normal, cos, sin), -turned, atol=1e-12)
+    # the vertical normal leans towards -y (a x z = (0, -0.1, 0)), the nearly vertical one turns as far
+    assert turned[0, 1, 0] == pytest.approx(-sin[0, 0], abs=1e-12)
+    assert np.degrees(np.arccos(normal[2, :, 0] @ turned[2, :, 0])) == pytest.approx(np.degrees(angle[2, 0]))
 
 
 def test_plans_that_meet_fall_back_to_the_positions_and_then_to_opposite_x_by_index():
@@ -38,20 +71,15 @@ def _rule(n: int = 2, **params) -> Separating:
 
 
 def test_the_turn_of_a_tilted_plane_keeps_both_plans_r_s_from_it():
-    """A plane with a vertical part turns by less: n' . (P_i - m) = |P_i - P_j| / 2 (n_z^2 + (1 - n_z^2)
-    cos angle) >= r_s decides the angle."""
+    """The angle is the largest up to `deadlock_angle` with n' . (P_i - m) = |P_i - P_j| / 2 cos angle >=
+    r_s, whatever the normal's vertical part."""
     rule = _rule(deadlock_angle=40.0)
-    gap = np.array([1.2, 0.0, 0.9])  # |gap| = 1.5 = 2 r_s: with n_z = 0.6 no turn keeps r_s ...
-    length = 1.7  # ... at 1.7 m the largest cos allowed is (2 r_s / 1.7 - n_z^2) / (1 - n_z^2)
+    gap = np.array([1.2, 0.0, 0.9])
     normal = (gap / np.linalg.norm(gap))[None, :, None]
-    turned = rule._turn(normal, np.array([[length]]))[0, :, 0]
-    n_z2 = 0.36
-    need = (1.5 / length - n_z2) / (1 - n_z2)
-    cos = max(np.cos(np.radians(40.0)), need)
-    assert turned[2] == pytest.approx(normal[0, 2, 0])
-    horizontal = normal[0, :2, 0] @ turned[:2] / (np.linalg.norm(normal[0, :2, 0]) * np.linalg.norm(turned[:2]))
-    assert horizontal == pytest.approx(cos, abs=1e-9)
-    assert length / 2 * (n_z2 + (1 - n_z2) * cos) >= 0.75 - 1e-12
+    for length, cos in [(1.7, 1.5 / 1.7), (3.0, np.cos(np.radians(40.0))), (1.5, 1.0)]:
+        turned = rule._turn(normal, np.array([[length]]))[0, :, 0]
+        assert normal[0, :, 0] @ turned == pytest.approx(cos, abs=1e-12)
+        assert length / 2 * (normal[0, :, 0] @ turned) >= 0.75 - 1e-12  # the plans' halves keep r_s
 
 
 @pytest.mark.parametrize("stiffness, ok", [(0.5, False), (1.0, True), (1.5, True), (100.0, True), (1e4, True),

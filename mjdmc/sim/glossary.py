@@ -55,8 +55,9 @@ METRICS: dict[str, tuple[str, str]] = {
                                          "controller does not count them"),
     "softened_share": ("-", "`softened_problems` / `constrained_problems`: the share of constrained problems that "
                             "were infeasible (the thesis reports none); null: no constrained problem"),
-    "qp_failures": ("problems", "move problems whose QP the solver failed on, the last feasible iterate kept "
-                                "(status `inexact`); null: the controller does not count them"),
+    "qp_failures": ("problems", "move problems in which a solve failed (a QP, or the Newton system), the last "
+                                "feasible iterate kept: status `inexact`, or softened problems that failed so; "
+                                "null: the controller does not count them"),
     "deadlocks": ("-", "deadlocks the avoidance rule detected and broke (the separating rule); null: the rule "
                        "detects none"),
     "saturated_rotor_commands": ("commands", "rotor force requests outside [0, f_max], clipped by the mixer"),

@@ -79,11 +79,21 @@ stacked moves (du_x, du_y, du_z): one problem of 3 n_u variables per agent.
 Deadlocks.  A pair whose agents are within 2 (r_s + margin) + `deadlock_band`
 of each other and whose plans both move less than `deadlock_speed` over
 their first second for `deadlock_time` seconds is deadlocked; its planes
-are then turned about the world's z axis by `deadlock_angle` for
-`deadlock_hold` seconds (n_k -> Rz(angle) n_k for i, and -n_k -> Rz(angle)(-n_k)
-for j: the same plane, so the pair stays separated; both agents pass on
-their right), or by less where the plans are too close for that angle to
-keep them at least r_s from the turned plane.  Both agents of a pair decide it from the same data
+are then turned by `deadlock_angle` for `deadlock_hold` seconds,
+
+    n_k -> cos(angle) n_k + sin(angle) t_k,   t_k = a_k x n_k / |a_k x n_k|,   a_k = z + 0.1 n_z^2 x,
+
+for i, and -n_k -> -(that) for j (t is odd in n: the same plane, so the pair
+stays separated).  For a horizontal normal this is the turn about the
+world's z axis: both agents pass on their right.  A tilted normal turns by
+the whole angle too, towards the horizontal direction z x n (a turn about z
+would move it by the angle times its horizontal part, and a plane between
+two agents one above the other not at all: the deadlock of an agent under a
+parked one).  Every field of directions on the sphere vanishes somewhere;
+the x term puts that zero at n ~ (0.1, 0, 1) / |..| rather than at the
+vertical of stacked agents.  Where the plans are too close for the angle,
+the turn is the largest that keeps both plans r_s from the turned plane:
+cos(angle) >= 2 r_s / |P_i(k) - P_j(k)|.  Both agents of a pair decide it from the same data
 (their positions and plans), so they turn together; each deadlock is
 counted once (by the agent with the lower index).  The rule assumes
 formation slots more than that distance apart (two agents parked at close
@@ -310,13 +320,11 @@ class Separating:
 
     def _turn(self, normal: np.ndarray, length: np.ndarray) -> np.ndarray:
         """The normals (E, 3, K) of deadlocked pairs whose plans are `length` (E, K) [m] apart, turned
-        about z by the largest angle up to `deadlock_angle` that keeps both plans on their sides with
-        at least r_s: n' . (P_i - m) = |P_i - P_j| / 2 (n_z^2 + (1 - n_z^2) cos angle) >= r_s."""
-        vertical = normal[:, 2] ** 2
-        horizontal = np.maximum(1.0 - vertical, 1e-12)
-        need = (2 * self.r_s / np.maximum(length, 1e-12) - vertical) / horizontal  # the smallest cos allowed
-        cos = np.maximum(np.cos(self.angle), np.minimum(need, 1.0))
-        return _rotate_about_z(normal, cos, np.sqrt(np.maximum(1.0 - cos * cos, 0.0)))
+        towards t = a x n / |a x n| (a = z + 0.1 n_z^2 x) by the largest angle up to `deadlock_angle`
+        that keeps both plans on their sides with at least r_s: n' . (P_i - m) = |P_i - P_j| / 2 cos
+        angle >= r_s."""
+        cos = np.maximum(np.cos(self.angle), np.minimum(2 * self.r_s / np.maximum(length, 1e-12), 1.0))
+        return _turn_towards_right(normal, cos, np.sqrt(np.maximum(1.0 - cos * cos, 0.0)))
 
     def _update_deadlocks(self, agents: np.ndarray, rows: np.ndarray, j: np.ndarray, distance: np.ndarray,
                           mine: np.ndarray, theirs: np.ndarray) -> np.ndarray:
@@ -400,10 +408,15 @@ def _aligned(all_plans: np.ndarray, which: np.ndarray, stamps: np.ndarray, now: 
     return all_plans[which[:, None], :, index].transpose(0, 2, 1)
 
 
-def _rotate_about_z(normal: np.ndarray, cos: np.ndarray, sin: np.ndarray) -> np.ndarray:
-    """(E, 3, K) normals turned about the world's z axis by the angles of cos, sin (E, K)."""
-    x, y = normal[:, 0], normal[:, 1]
-    return np.stack([cos * x - sin * y, sin * x + cos * y, normal[:, 2]], axis=1)
+def _turn_towards_right(normal: np.ndarray, cos: np.ndarray, sin: np.ndarray) -> np.ndarray:
+    """(E, 3, K) unit normals turned by the angles of cos, sin (E, K) towards t = a x n / |a x n|,
+    a = z + 0.1 n_z^2 x (odd in n: the normals -n turn to minus the same; about z for a horizontal n)."""
+    x, y, z = normal[:, 0], normal[:, 1], normal[:, 2]
+    tipped = 0.1 * z * z  # a = (tipped, 0, 1)
+    t = np.stack([-y, x - tipped * z, tipped * y], axis=1)  # a x n
+    size = np.sqrt(t[:, 0] * t[:, 0] + t[:, 1] * t[:, 1] + t[:, 2] * t[:, 2])
+    t = t / np.maximum(size, 1e-12)[:, None]
+    return cos[:, None] * normal + sin[:, None] * t
 
 
 def _fallback_direction(gap_now: np.ndarray, i: np.ndarray, j: np.ndarray) -> np.ndarray:

@@ -199,7 +199,7 @@ class DmcAgents:
         team_index = agents[group.agent]
         if group.batch.rows is not None:
             np.add.at(counters["constrained"], team_index, 1)
-        for name, values in (("softened", solution.count("softened")), ("inexact", solution.count("inexact")),
+        for name, values in (("softened", solution.count("softened")), ("inexact", solution.failed.astype(int)),
                              ("qp_calls", solution.qp_calls), ("newton_iterations", solution.newton_iterations)):
             np.add.at(counters[name], team_index, values)
 

@@ -78,7 +78,7 @@ def solve_moves_compiled(batch: MoveBatch, settings: KernelSettings = KernelSett
     else:
         C, low, high = batch.rows.matrix, batch.rows.low, batch.rows.high
     f = np.ascontiguousarray
-    moves, status, newton, qp_calls, relaxation = _solve_batch(
+    moves, status, newton, qp_calls, relaxation, failed = _solve_batch(
         f(batch.hessian, dtype=float), f(batch.linear, dtype=float), f(batch.lower, dtype=float),
         f(batch.upper, dtype=float), f(C, dtype=float), f(low, dtype=float), f(high, dtype=float),
         float(settings.barrier_weight), float(settings.tolerance), int(settings.max_newton), float(settings.interior),
@@ -87,7 +87,7 @@ def solve_moves_compiled(batch: MoveBatch, settings: KernelSettings = KernelSett
     if (status == LP_FAILED).any():
         raise SimulationError("least relaxation of the output constraints failed: the compiled LP did not converge")
     return BatchSolution(moves, [_STATUS[int(s)] for s in status], newton.astype(int), qp_calls.astype(int),
-                         relaxation)
+                         relaxation, failed.astype(bool))
 
 
 def warm_up() -> None:
@@ -534,7 +534,8 @@ def _cost(H, c, lower, upper, x, mu):
 @njit(cache=True)
 def _solve_one(H, c, lower, upper, C, lo, hi, mu, tol, max_newton, interior, ftb, armijo, feasibility, threshold,
                x, counters):
-    """One barrier problem; writes the moves to x and counters = (status, newton, qp calls); returns s*."""
+    """One barrier problem; writes the moves to x and counters = (status, newton, qp calls, failed: 1 where a
+    solve failed and the last feasible iterate was kept, softened or not); returns s*."""
     n = c.shape[0]
     relaxation = 0.0
     status = OPTIMAL
@@ -553,6 +554,7 @@ def _solve_one(H, c, lower, upper, C, lo, hi, mu, tol, max_newton, interior, ftb
     Hinv = np.empty((n, n))
     if not _cholesky_inverse(H, Hinv):
         counters[0] = INEXACT
+        counters[3] = 1
         return 0.0
     for i in range(n):  # the clipped unconstrained optimum
         t = 0.0
@@ -610,6 +612,7 @@ def _solve_one(H, c, lower, upper, C, lo, hi, mu, tol, max_newton, interior, ftb
             hess[i, i] += mu * (inv_up * inv_up + inv_low * inv_low)
         if not _cholesky_inverse(hess, hinv):
             status = INEXACT if status == OPTIMAL else status
+            counters[3] = 1
             break
         for i in range(n):
             t = 0.0
@@ -628,6 +631,7 @@ def _solve_one(H, c, lower, upper, C, lo, hi, mu, tol, max_newton, interior, ftb
                     step[:] = s_qp
                 else:  # keep the feasible iterate, flag it
                     status = INEXACT if status == OPTIMAL else status
+                    counters[3] = 1
                     break
         decrement = 0.0
         for i in range(n):
@@ -666,12 +670,13 @@ def _solve_batch(H, c, lower, upper, C, lo, hi, mu, tol, max_newton, interior, f
     newton = np.zeros(B, dtype=np.int64)
     qp_calls = np.zeros(B, dtype=np.int64)
     relaxation = np.zeros(B)
-    counters = np.zeros(3, dtype=np.int64)
+    failed = np.zeros(B, dtype=np.int64)
+    counters = np.zeros(4, dtype=np.int64)
     x = np.zeros(n)
     for b in range(B):
         counters[:] = 0
         relaxation[b] = _solve_one(H[b], c[b], lower[b], upper[b], C[b], lo[b], hi[b], mu, tol, max_newton,
                                    interior, ftb, armijo, feasibility, threshold, x, counters)
         moves[b] = x
-        status[b], newton[b], qp_calls[b] = counters[0], counters[1], counters[2]
-    return moves, status, newton, qp_calls, relaxation
+        status[b], newton[b], qp_calls[b], failed[b] = counters[0], counters[1], counters[2], counters[3]
+    return moves, status, newton, qp_calls, relaxation, failed

@@ -194,6 +194,7 @@ def _solve_hard(batch: MoveBatch, slots, settings: KernelSettings) -> BatchSolut
             # keep the phase-1 point (feasible, or least violation), and say so
             x = fallback
             out.status[b] = "inexact" if out.status[b] == "optimal" else out.status[b]
+            out.failed[b] = True
         # the clip removes the solver's residual (<= its tolerance) so the limits hold exactly
         out.moves[b] = np.clip(x, lb, ub)
     return out
@@ -241,6 +242,7 @@ def _solve_barrier(batch: MoveBatch, slots, settings: KernelSettings) -> BatchSo
                         s = slots[p].qp.solve(hess[p], grad[p], C[p], low[p] - gx[p], high[p] - gx[p])
                         if s is None:  # keep the feasible iterate, flag it
                             out.status[p] = "inexact" if out.status[p] == "optimal" else out.status[p]
+                            out.failed[p] = True
                             done[p] = True
                         else:
                             step[p] = s

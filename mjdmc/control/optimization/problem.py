@@ -68,18 +68,21 @@ class MoveBatch:
 class BatchSolution:
     """Per problem: moves (B, n) (only the first is applied), status ("optimal"; "softened" when the
     rows were infeasible and relaxed by `relaxation`; "inexact" when a QP failed and the last feasible
-    iterate was kept), Newton iterations, QP subproblems, relaxation s* (0 unless softened)."""
+    iterate was kept), Newton iterations, QP subproblems, relaxation s* (0 unless softened), and
+    `failed` (B,): a solve failed and the last feasible iterate was kept, whatever the status (a
+    softened problem keeps the status "softened")."""
 
     moves: np.ndarray
     status: list[str]
     newton_iterations: np.ndarray
     qp_calls: np.ndarray
     relaxation: np.ndarray
+    failed: np.ndarray
 
     @classmethod
     def empty(cls, size: int, n: int) -> "BatchSolution":
         return cls(np.zeros((size, n)), ["optimal"] * size, np.zeros(size, dtype=int), np.zeros(size, dtype=int),
-                   np.zeros(size))
+                   np.zeros(size), np.zeros(size, dtype=bool))
 
     def count(self, status: str) -> np.ndarray:
         """(B,) 1 where a problem has `status`."""

@@ -10,7 +10,9 @@ p_j of the neighbours it hears, is the intersection of the half-spaces
 
     n_ij . y <= n_ij . (p_i + p_j) / 2 - r_s,   n_ij = (p_j - p_i) / |p_j - p_i|
 
-(the Voronoi cell shrunk by the safety radius r_s, plus `margin`); its DMC
+(the Voronoi cell shrunk by the safety radius r_s, plus `margin`: 0.1 m by
+default, ours, the separating rule's reserve, the room for the DMC landing
+off its prediction in physics; the paper's cell is margin 0); its DMC
 keeps its predicted positions y_hat_i(t + k delta) in the cell over the
 horizon (the paper's MPC reading: every step of the horizon in the cell of
 now), at every step (`steps` = 0) or the first K, sampled at growing
@@ -20,21 +22,28 @@ measured centre) takes no share: the cell's face is the tangent plane of
 the sphere nearest the agent, shifted by r_s + margin,
 n . y <= n . c - R - r_s - margin with n = (c - p_i) / |c - p_i|.
 Positions only: the rule needs neither velocities nor plans.
+
+A position that arrives late (a delayed message, or the last one kept while
+newer ones are lost) meets the agent's own position sent at the same stamp
+(`sync_periods`, 20 control periods kept; ours), not its position now: the
+paper's cell is the bisector of two positions of one time, and two agents
+that hold each other's messages of one stamp then share one face.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from mjdmc.control.avoidance.baselines.common import (BASELINE_SETTINGS, Param, check_params, half_space_rows,
-                                                      obstacle_pairs, read_params)
+from mjdmc.control.avoidance.baselines.common import (BASELINE_REQUIRED, BASELINE_SETTINGS, OwnPositions, Param,
+                                                      check_params, half_space_rows, obstacle_pairs, read_params)
 from mjdmc.control.avoidance.rules import Knowledge, OutputRows, RuleContext, register_avoidance_rule, sampled_steps
 
 #: the parameters (`[avoidance.params]`) and their defaults (docs/arena.md)
 PARAMS = {
-    "margin": Param(0.0, 0.0, unit="metres"),
+    "margin": Param(0.1, 0.0, unit="metres"),
     "steps": Param(0, 0, integer=True, unit="an integer (0: the whole horizon)"),
     "step_growth": Param(0.2, 0.0, unit="a number"),
+    "sync_periods": Param(20, 0, integer=True, unit="an integer (0: the position now)"),
 }
 
 
@@ -62,11 +71,13 @@ class Bvc:
         self.r_s, self.range, self.margin = config.safety_radius, config.sensing_range, float(p["margin"])
         window = int(p["steps"]) or context.horizon
         self.steps = sampled_steps(min(window, context.horizon), float(p["step_growth"]))
+        self.own = OwnPositions(context.n_agents, int(p["sync_periods"]), context.sample_time)
 
     def rows(self, knowledge: Knowledge) -> OutputRows:
         inbox, position = knowledge.inbox, knowledge.position
         a = inbox.receiver
-        normal, lower = cell_faces(position[a], inbox.position, self.r_s + self.margin)
+        mine = self.own.at_stamps(knowledge, a, inbox.stamp)  # the agent's own position of each message's stamp
+        normal, lower = cell_faces(mine, inbox.position, self.r_s + self.margin)
         b, center, _, radius, _ = obstacle_pairs(knowledge, self.range)
         gap = position[b] - center
         facing = gap / np.maximum(np.linalg.norm(gap, axis=1), 1e-12)[:, None]
@@ -76,4 +87,5 @@ class Bvc:
         return half_space_rows(agent, normal, np.repeat(lower[:, None], len(self.steps), axis=1), self.steps)
 
 
-register_avoidance_rule("bvc", Bvc, validate=check_bvc, defaults=BASELINE_SETTINGS)
+register_avoidance_rule("bvc", Bvc, validate=check_bvc, defaults=BASELINE_SETTINGS,
+                        requires=BASELINE_REQUIRED)

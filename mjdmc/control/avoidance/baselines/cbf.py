@@ -38,18 +38,20 @@ predicted position there:
 The paper's filter, min |a - a_nominal|^2 under the certificates, is the
 DMC's own move problem under these rows: its tracking cost (the nominal
 controller's objective) in place of the distance to a nominal acceleration.
-The baselines set `control.coupled_solver = "daqp"`: this problem is solved as
-a QP through qpsolvers.  v_i and v_j are finite differences of the agent's
-own positions and of j's received positions over the control periods
-(`ReceivedMotion`: no message carries a velocity).
+The problem goes the package's default route for coupled problems, the
+compiled barrier kernel (its QPs by Goldfarb and Idnani's method), or through
+qpsolvers' DAQP with `control.coupled_solver = "daqp"` (docs/arena.md, "The
+move problems' solver", says why the default).  v_i and v_j are finite
+differences of the agent's own positions and of j's received positions over
+the control periods (`ReceivedMotion`: no message carries a velocity).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from mjdmc.control.avoidance.baselines.common import (BASELINE_SETTINGS, Param, WindowRule, check_params,
-                                                      half_space_rows, obstacle_pairs)
+from mjdmc.control.avoidance.baselines.common import (BASELINE_REQUIRED, BASELINE_SETTINGS, Param, WindowRule,
+                                                      check_params, half_space_rows, obstacle_pairs)
 from mjdmc.control.avoidance.rules import Knowledge, OutputRows, RuleContext, register_avoidance_rule
 
 #: the parameters (`[avoidance.params]`) and their defaults (docs/arena.md)
@@ -113,4 +115,5 @@ class Cbf(WindowRule):
         return half_space_rows(agent, normal, lower, self.steps)
 
 
-register_avoidance_rule("cbf", Cbf, validate=check_cbf, defaults=BASELINE_SETTINGS)
+register_avoidance_rule("cbf", Cbf, validate=check_cbf, defaults=BASELINE_SETTINGS,
+                        requires=BASELINE_REQUIRED)

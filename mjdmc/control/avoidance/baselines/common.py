@@ -22,10 +22,21 @@ from mjdmc.errors import ConfigError
 
 #: what every baseline sets wherever the scenario does not: the flight settings of the separating rule (the
 #: attitude-first mixer, the DMC's tilt rows of 0.3 rad, every agent within the sensing range as a
-#: neighbour), so that the arena compares avoidance methods on one plant, one controller and one sensing;
-#: and the coupled move problems (which carry the baselines' rows) solved as QPs through qpsolvers' DAQP
-#: (docs/arena.md, "The move problems' solver")
-BASELINE_SETTINGS = {**IMPLIED, "control.coupled_solver": "daqp"}
+#: neighbour), so that the arena compares avoidance methods on one plant, one controller and one sensing
+#: (the coupled move problems, which carry the baselines' rows, go the package's default route, the
+#: compiled kernel, unless a baseline names another: docs/arena.md, "The move problems' solver")
+BASELINE_SETTINGS = dict(IMPLIED)
+
+#: what every baseline needs (`register_avoidance_rule(requires=)`: implied where the scenario writes
+#: nothing, refused in one line where it writes another value): its rows bound the DMC's predicted
+#: positions, so they need the prediction with its free response, and the start without the thesis'
+#: u_mpc(0) = 0 (docs/arena.md, "What they need", with the control runs)
+BASELINE_REQUIRED = {
+    "control.initial_input": ("hold", "its rows bound the predicted positions, and on the thesis' geometry "
+                                      "u_mpc(0) = 0 brought pairs within 2 r_s or tilts past 0.35 rad: "
+                                      "docs/arena.md"),
+    "avoidance.bound": ("prediction", "its rows hold on the predicted positions, free response included: "
+                                      "docs/arena.md")}
 
 
 @dataclass(frozen=True)
@@ -120,6 +131,37 @@ class ReceivedMotion:
         self.position[i[newer], j[newer]] = inbox.position[newer]
         self.stamp[i[newer], j[newer]] = inbox.stamp[newer]
         return inbox.position + velocity * (knowledge.time - inbox.stamp)[:, None], velocity
+
+
+class OwnPositions:
+    """Each agent's own measured positions of the last `periods` control periods (a ring by period), so that
+    a neighbour's position sent at a stamp meets the agent's own of the same stamp: the two agents of a
+    pair that hold each other's messages of one stamp then compute one bisector, however late the
+    messages are (the stamp pairing of the separating rule, `mjdmc.control.avoidance.separating`)."""
+
+    def __init__(self, n_agents: int, periods: int, sample_time: float):
+        self.periods, self.dt = periods, sample_time
+        self.position = np.zeros((periods, n_agents, 3))
+        self.period = np.full((periods, n_agents), -1, dtype=np.int64)
+
+    def at_stamps(self, knowledge: Knowledge, receiver: np.ndarray, stamps: np.ndarray) -> np.ndarray:
+        """(E, 3) [m]: for each message (`receiver` indexing the A agents, its `stamps` [s]) the receiver's own
+        position at the stamp where it still holds it (a message 1 to `periods` - 1 periods old), else its
+        position now.  Records this step's positions first."""
+        agents, now = knowledge.agents, knowledge.time
+        mine = knowledge.position[receiver]
+        if not self.periods:
+            return mine
+        period = int(np.rint(now / self.dt))
+        self.position[period % self.periods, agents] = knowledge.position
+        self.period[period % self.periods, agents] = period
+        age = np.maximum(np.rint((now - stamps) / self.dt).astype(np.int64), 0)
+        sent = period - age
+        i = agents[receiver]
+        held = (age > 0) & (age < self.periods) & (self.period[sent % self.periods, i] == sent)
+        mine = mine.copy()
+        mine[held] = self.position[sent[held] % self.periods, i[held]]
+        return mine
 
 
 class WindowRule:

@@ -47,8 +47,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from mjdmc.control.avoidance.baselines.common import (BASELINE_SETTINGS, Param, WindowRule, check_params,
-                                                      half_space_rows, obstacle_pairs)
+from mjdmc.control.avoidance.baselines.common import (BASELINE_REQUIRED, BASELINE_SETTINGS, Param, WindowRule,
+                                                      check_params, half_space_rows, obstacle_pairs)
 from mjdmc.control.avoidance.rules import Knowledge, OutputRows, RuleContext, register_avoidance_rule
 
 #: the parameters (`[avoidance.params]`) and their defaults (docs/arena.md)
@@ -149,4 +149,9 @@ class Orca(WindowRule):
         return half_space_rows(agent, normal, lower, self.steps)
 
 
-register_avoidance_rule("orca", Orca, validate=check_orca, defaults=BASELINE_SETTINGS)
+#: ORCA's move problems go through qpsolvers' DAQP: on the compiled route the 4-agent swap of
+#: tests/test_baselines.py brought an agent down to the ground (docs/arena.md, "The move problems' solver")
+ORCA_SETTINGS = {**BASELINE_SETTINGS, "control.coupled_solver": "daqp"}
+
+register_avoidance_rule("orca", Orca, validate=check_orca, defaults=ORCA_SETTINGS,
+                        requires=BASELINE_REQUIRED)
