@@ -208,6 +208,31 @@ def test_bvc_face_is_the_bisector_moved_in_by_r_s():
     assert np.array_equal(rows.first, rows.last)
 
 
+def test_bvc_face_of_a_moving_sphere_follows_its_predicted_centre():
+    """A sphere of radius 1 at (0, 5, 0) coming at 0.5 m/s along -y towards the agent at the origin: at each
+    constrained step k (t_k = k delta ahead, up to 9 s) agent 0's face is the tangent plane of the sphere at
+    (0, 5 - 0.5 t_k, 0) nearest it, y <= 5 - 0.5 t_k - 1 - r_s - margin; a sphere passing beside it (at
+    (3, 5, 0), along -y) turns its face with the predicted centre, n_k = (p - c_k) / |p - c_k|."""
+    from mjdmc.control.avoidance.rules import MovingSpheres
+
+    for centre in ([0.0, 5.0, 0.0], [3.0, 5.0, 0.0]):
+        r = rule("bvc", margin=0.1)
+        k = knowledge(0.0, [[0, 0, 0], [40, 0, 0]])
+        moving = MovingSpheres(np.array([[centre], [centre]]), np.array([[[0.0, -0.5, 0.0]]] * 2), np.array([1.0]),
+                               np.array([[True], [False]]))
+        rows = r.rows(Knowledge(k.agents, k.time, k.position, k.velocity, k.prediction, k.inbox, k.obstacle_centers,
+                                k.obstacle_radii, moving=moving))
+        sphere = (rows.agent == 0) & (rows.weights[:, 1] < 0)  # the faces towards +y (agent 1's is along x)
+        steps = rows.first[sphere]
+        assert len(steps) == len(np.unique(steps)) and steps.min() == 1 and steps.max() == 180
+        for w, lo, step in zip(rows.weights[sphere], rows.lower[sphere], steps):
+            c = np.array(centre) + np.array([0.0, -0.5, 0.0]) * step * DT
+            n = (np.zeros(3) - c) / np.linalg.norm(c)
+            np.testing.assert_allclose(w, n, atol=1e-12)
+            assert lo == pytest.approx(n @ c + 1.0 + R_S + 0.1)
+        assert not np.any((rows.agent == 1) & (rows.weights[:, 1] < 0))  # agent 1 does not know the sphere
+
+
 @pytest.mark.parametrize("params, buffer", [({"margin": 0.0}, R_S), ({}, R_S + 0.1)])
 def test_bvc_cells_keep_two_agents_apart(params, buffer):
     """Any two points of the two buffered cells are at least 2 (r_s + margin) apart (random pairs); the

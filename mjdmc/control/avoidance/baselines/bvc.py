@@ -20,7 +20,10 @@ spacing (`step_growth`).  If j keeps to its own cell, the two stay at least
 2 r_s apart.  A sphere obstacle (centre c, radius R; a moving one at its
 measured centre) takes no share: the cell's face is the tangent plane of
 the sphere nearest the agent, shifted by r_s + margin,
-n . y <= n . c - R - r_s - margin with n = (c - p_i) / |c - p_i|.
+n . y <= n . c - R - r_s - margin with n = (c - p_i) / |c - p_i|; for a
+sphere that moves (velocity v, measured), each horizon step k's face is
+the tangent plane nearest the agent of the sphere at its predicted centre
+c + v k delta (ours: the paper's obstacles stand still).
 Positions only: the rule needs neither velocities nor plans.
 
 A position that arrives late (a delayed message, or the last one kept while
@@ -72,19 +75,26 @@ class Bvc:
         window = int(p["steps"]) or context.horizon
         self.steps = sampled_steps(min(window, context.horizon), float(p["step_growth"]))
         self.own = OwnPositions(context.n_agents, int(p["sync_periods"]), context.sample_time)
+        self.ahead = self.steps * context.sample_time  # [s] how far ahead each constrained step lies
 
     def rows(self, knowledge: Knowledge) -> OutputRows:
         inbox, position = knowledge.inbox, knowledge.position
         a = inbox.receiver
         mine = self.own.at_stamps(knowledge, a, inbox.stamp)  # the agent's own position of each message's stamp
         normal, lower = cell_faces(mine, inbox.position, self.r_s + self.margin)
-        b, center, _, radius, _ = obstacle_pairs(knowledge, self.range)
-        gap = position[b] - center
-        facing = gap / np.maximum(np.linalg.norm(gap, axis=1), 1e-12)[:, None]
-        agent = np.concatenate([a, b])
-        normal = np.concatenate([normal, facing])
-        lower = np.concatenate([lower, np.sum(facing * center, axis=1) + radius + self.r_s + self.margin])
-        return half_space_rows(agent, normal, np.repeat(lower[:, None], len(self.steps), axis=1), self.steps)
+        cells = half_space_rows(a, normal, np.repeat(lower[:, None], len(self.steps), axis=1), self.steps)
+        b, center, velocity, radius, _ = obstacle_pairs(knowledge, self.range)
+        # each step k's face: the tangent plane nearest the agent of the sphere at its predicted centre
+        # c + v t_k (a static sphere: v = 0, one face over the horizon)
+        K = len(self.steps)
+        predicted = center[:, None, :] + velocity[:, None, :] * self.ahead[None, :, None]  # (F, K, 3)
+        gap = position[b][:, None, :] - predicted
+        facing = gap / np.maximum(np.linalg.norm(gap, axis=2), 1e-12)[:, :, None]
+        bound = np.sum(facing * predicted, axis=2) + (radius + self.r_s + self.margin)[:, None]  # (F, K)
+        step = np.tile(self.steps, len(b))
+        spheres = OutputRows(np.repeat(b, K), facing.reshape(-1, 3), step, step, bound.reshape(-1),
+                             np.full(len(b) * K, np.inf))
+        return OutputRows.concatenate([cells, spheres])
 
 
 register_avoidance_rule("bvc", Bvc, validate=check_bvc, defaults=BASELINE_SETTINGS,
