@@ -82,7 +82,7 @@ MUTANTS = [
            ("tests/test_separating_neighbours.py",),
            ("tests/test_separating.py", "tests/test_separating_geometry.py", "tests/test_avoidance_rules.py")),
     Mutant("monitor-pair-from-the-last-sample", "mjdmc/sim/distances.py",
-           "k = int(np.argmin(d[s]))", "k = int(np.argmin(d[-1]))",
+           "                k = int(pair[s])\n", "                k = int(pair[-1])\n",
            ("tests/test_monitors.py", "-k", "distance or closest"), ("tests/test_fast_path.py", "-k", "monitor")),
     Mutant("monitor-violation-per-pair", "mjdmc/sim/distances.py",
            "np.count_nonzero(closest < self.safety_distance)", "np.count_nonzero(d < self.safety_distance)",
