@@ -108,6 +108,7 @@ import numpy as np
 
 from mjdmc.bounds import MAX_MAGNITUDE
 from mjdmc.control.avoidance.rules import Knowledge, OutputRows, RuleContext, register_avoidance_rule, sampled_steps
+from mjdmc.control.avoidance.stamped import StampedHistory
 from mjdmc.errors import ConfigError
 
 #: the rule's parameters (`[avoidance.params]`) and their defaults (docs/avoidance.md)
@@ -206,8 +207,7 @@ class Separating:
         # each agent's own plans of the last `sync_periods` control periods, by period (a ring), so that a
         # neighbour's plan sent a periods ago is paired with the agent's own plan sent at the same time
         self.sync = int(p["sync_periods"])
-        self.history = np.zeros((self.sync, context.n_agents, 3, context.horizon)) if self.sync else None
-        self.history_period = np.full((self.sync, context.n_agents), -1, dtype=np.int64) if self.sync else None
+        self.history = StampedHistory(context.n_agents, self.sync, self.dt, (3, context.horizon))
         self.deadlock_time, self.deadlock_hold = float(p["deadlock_time"]), float(p["deadlock_hold"])
         self.close = 2 * (self.r_s + self.margin) + float(p["deadlock_band"])
         # the plans' motion over their first second (the sampled steps up to 1 s) tells a deadlock
@@ -223,11 +223,8 @@ class Separating:
         own = plan[:, :, self.steps - 1]
         landed = self._landed(knowledge, plan) if self.reserve_gain != 0.0 or self.drift_steps > 0 else None
         radius = self.r_s + self._reserve(knowledge, landed)  # (A,) [m] r_s + each agent's reserve
-        period = int(np.rint(knowledge.time / self.dt))
-        if self.sync:
-            slot = period % self.sync
-            self.history[slot, knowledge.agents] = plan
-            self.history_period[slot, knowledge.agents] = period
+        period = self.history.period_of(knowledge.time)
+        self.history.record(period, knowledge.agents, plan)
         pairs, deadlocks = self._pair_rows(knowledge, own, radius, period)
         rows = OutputRows.concatenate([pairs, self._obstacle_rows(knowledge, own, radius)])
         lower = rows.lower
@@ -303,19 +300,13 @@ class Separating:
         that hold each other's messages of one stamp then pose their rows on the same plane."""
         if not self.sync or len(i) == 0:
             return own
-        age = np.maximum(np.rint((now - stamps) / self.dt).astype(np.int64), 0)
-        late = np.flatnonzero((age > 0) & (age < self.sync))
-        if len(late) == 0:
-            return own
-        sent = period - age[late]
-        slot = sent % self.sync
-        held = self.history_period[slot, i[late]] == sent
-        late, slot = late[held], slot[held]
+        late, slot, age = self.history.held(i, stamps, now, period)
         if len(late) == 0:
             return own
         mine = own.copy()
-        index = np.minimum(self.steps[None, :] - 1 + age[late][:, None], self.history.shape[3] - 1)  # (L, K)
-        mine[late] = self.history[slot[:, None], i[late][:, None], :, index].transpose(0, 2, 1)
+        plans = self.history.values
+        index = np.minimum(self.steps[None, :] - 1 + age[:, None], plans.shape[3] - 1)  # (L, K)
+        mine[late] = plans[slot[:, None], i[late][:, None], :, index].transpose(0, 2, 1)
         return mine
 
     def _turn(self, normal: np.ndarray, length: np.ndarray) -> np.ndarray:

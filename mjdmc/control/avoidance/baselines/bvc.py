@@ -37,9 +37,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from mjdmc.control.avoidance.baselines.common import (BASELINE_REQUIRED, BASELINE_SETTINGS, OwnPositions, Param,
-                                                      check_params, half_space_rows, obstacle_pairs, read_params)
+from mjdmc.control.avoidance.baselines.common import (BASELINE_REQUIRED, BASELINE_SETTINGS, Param, check_params,
+                                                      half_space_rows, obstacle_pairs, read_params)
 from mjdmc.control.avoidance.rules import Knowledge, OutputRows, RuleContext, register_avoidance_rule, sampled_steps
+from mjdmc.control.avoidance.stamped import StampedHistory
 
 #: the parameters (`[avoidance.params]`) and their defaults (docs/arena.md)
 PARAMS = {
@@ -74,14 +75,26 @@ class Bvc:
         self.r_s, self.range, self.margin = config.safety_radius, config.sensing_range, float(p["margin"])
         window = int(p["steps"]) or context.horizon
         self.steps = sampled_steps(min(window, context.horizon), float(p["step_growth"]))
-        self.own = OwnPositions(context.n_agents, int(p["sync_periods"]), context.sample_time)
+        self.own = StampedHistory(context.n_agents, int(p["sync_periods"]), context.sample_time, (3,))
         self.ahead = self.steps * context.sample_time  # [s] how far ahead each constrained step lies
+
+    def _own_at_stamps(self, knowledge: Knowledge) -> np.ndarray:
+        """(E, 3) [m] each message's receiver's own position at the message's stamp where it still holds it,
+        else its position now; records this step's positions first."""
+        period = self.own.period_of(knowledge.time)
+        self.own.record(period, knowledge.agents, knowledge.position)
+        inbox = knowledge.inbox
+        mine = knowledge.position[inbox.receiver]
+        if not self.own.periods:
+            return mine
+        late, slot, _ = self.own.held(knowledge.agents[inbox.receiver], inbox.stamp, knowledge.time, period)
+        mine[late] = self.own.values[slot, knowledge.agents[inbox.receiver[late]]]  # (mine: a copy already)
+        return mine
 
     def rows(self, knowledge: Knowledge) -> OutputRows:
         inbox, position = knowledge.inbox, knowledge.position
         a = inbox.receiver
-        mine = self.own.at_stamps(knowledge, a, inbox.stamp)  # the agent's own position of each message's stamp
-        normal, lower = cell_faces(mine, inbox.position, self.r_s + self.margin)
+        normal, lower = cell_faces(self._own_at_stamps(knowledge), inbox.position, self.r_s + self.margin)
         cells = half_space_rows(a, normal, np.repeat(lower[:, None], len(self.steps), axis=1), self.steps)
         b, center, velocity, radius, _ = obstacle_pairs(knowledge, self.range)
         # each step k's face: the tangent plane nearest the agent of the sphere at its predicted centre

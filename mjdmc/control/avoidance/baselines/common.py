@@ -133,37 +133,6 @@ class ReceivedMotion:
         return inbox.position + velocity * (knowledge.time - inbox.stamp)[:, None], velocity
 
 
-class OwnPositions:
-    """Each agent's own measured positions of the last `periods` control periods (a ring by period), so that
-    a neighbour's position sent at a stamp meets the agent's own of the same stamp: the two agents of a
-    pair that hold each other's messages of one stamp then compute one bisector, however late the
-    messages are (the stamp pairing of the separating rule, `mjdmc.control.avoidance.separating`)."""
-
-    def __init__(self, n_agents: int, periods: int, sample_time: float):
-        self.periods, self.dt = periods, sample_time
-        self.position = np.zeros((periods, n_agents, 3))
-        self.period = np.full((periods, n_agents), -1, dtype=np.int64)
-
-    def at_stamps(self, knowledge: Knowledge, receiver: np.ndarray, stamps: np.ndarray) -> np.ndarray:
-        """(E, 3) [m]: for each message (`receiver` indexing the A agents, its `stamps` [s]) the receiver's own
-        position at the stamp where it still holds it (a message 1 to `periods` - 1 periods old), else its
-        position now.  Records this step's positions first."""
-        agents, now = knowledge.agents, knowledge.time
-        mine = knowledge.position[receiver]
-        if not self.periods:
-            return mine
-        period = int(np.rint(now / self.dt))
-        self.position[period % self.periods, agents] = knowledge.position
-        self.period[period % self.periods, agents] = period
-        age = np.maximum(np.rint((now - stamps) / self.dt).astype(np.int64), 0)
-        sent = period - age
-        i = agents[receiver]
-        held = (age > 0) & (age < self.periods) & (self.period[sent % self.periods, i] == sent)
-        mine = mine.copy()
-        mine[held] = self.position[sent[held] % self.periods, i[held]]
-        return mine
-
-
 class WindowRule:
     """The frame of a rule on each agent's mean motion over the next K = `avoidance.params.window` control
     periods (ORCA, the barrier certificates): its parameters in effect (`params`, from the subclass's
