@@ -21,6 +21,7 @@ from mjdmc.control.optimization.problem import MoveBatch, Rows
 from mjdmc.control.optimization.qp_backend import DaqpBackend
 from mjdmc.control.optimization.relaxation import RelaxationLp
 from mjdmc.errors import ConfigError
+from mjdmc.run import load_scenario
 from tests.test_qp_backends import random_problem
 
 
@@ -225,6 +226,19 @@ def test_the_default_coupled_route_is_compiled_in_the_barrier_mode_and_daqp_othe
     assert DmcConfig(input_constraint="hard").coupled_route == "daqp"
     assert DmcConfig(barrier_weight=0.0).coupled_route == "daqp"
     assert DmcConfig(coupled_solver="proxqp").coupled_route == "proxqp"
+
+
+def test_the_default_per_axis_route_is_compiled_in_the_barrier_mode_and_proxqp_otherwise():
+    assert DmcConfig().axis_route == "compiled"
+    assert DmcConfig(input_constraint="hard").axis_route == "proxqp"
+    assert DmcConfig(barrier_weight=0.0).axis_route == "proxqp"
+    assert DmcConfig(solver="daqp").axis_route == "daqp"
+
+
+def test_a_thesis_file_flies_its_per_axis_problems_on_the_compiled_kernel():
+    """The files name no route: they fly the package's default (docs/routes.md)."""
+    assert load_scenario("thesis/case2").control.axis_route == "compiled"
+    assert load_scenario("thesis/case2", ["control.input_constraint=hard"]).control.axis_route == "proxqp"
 
 
 def test_the_compiled_route_outside_the_barrier_mode_is_a_one_line_error():

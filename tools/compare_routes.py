@@ -1,13 +1,14 @@
 """Every thesis scenario flown on two routes of the per-axis problems, side by side: their outcomes.
 
     .venv/bin/python tools/compare_routes.py --out out/routes [--plants mujoco linear] [--seeds 0 1 2]
-        [--routes proxqp compiled] [--jobs 2] [--duration SECONDS]
+        [--routes proxqp compiled] [--jobs 2] [--duration SECONDS] [--set KEY=VALUE ...]
 
 Each scenario of `scenarios/thesis/` is flown on each plant and seed (seed 0: as written; seed k > 0:
 the starts jittered by 1 mm, as `mjdmc reproduce` does) once per `control.solver` route, the runs of one
 scenario, plant and seed in the same job one after the other, with the readings of the thesis' open passages
 the files write (`--readings files`, default), or the package's (`--readings package`,
-`mjdmc.apps.readings.package_readings`).  Writes `routes.json` (the metrics) and
+`mjdmc.apps.readings.package_readings`), and any `--set` overrides (e.g. `physics.timestep=0.001` for a
+control run under a smaller physics step).  Writes `routes.json` (the metrics) and
 `routes.md` (a table of the outcomes the reproduction report reads: consensus time, closest pair, least
 obstacle clearance, softened problems, contacts, flipped agents, final formation error, and wall time).
 """
@@ -30,12 +31,13 @@ def _fly(job: tuple[str, str, int, tuple[str, ...], float | None, str]) -> dict:
     from mjdmc.apps.readings import package_readings
     from mjdmc.run import load_scenario, simulate
 
-    path, plant, seed, routes, duration, readings = job
+    path, plant, seed, routes, duration, readings, extra = job
     out = {"scenario": Path(path).stem, "plant": plant, "seed": seed, "routes": {}}
     for route in routes:
         overrides = [*(package_readings() if readings == "package" else []), f"plant={plant}",
                      f"control.solver={route}"]
         overrides += [] if duration is None else [f"duration={duration!r}"]
+        overrides += list(extra)
         overrides += [f"seed={seed}", f"start_jitter={START_JITTER!r}"] if seed else []
         try:
             m = simulate(load_scenario(path, overrides)).metrics
@@ -89,8 +91,10 @@ def main() -> None:
     parser.add_argument("--duration", type=float)
     parser.add_argument("--readings", choices=["files", "package"], default="files",
                         help="the readings of the thesis' open passages: the files' own, or the package's")
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                        help="a scenario override applied to every run after the readings (repeatable)")
     args = parser.parse_args()
-    jobs = [(str(path), plant, seed, tuple(args.routes), args.duration, args.readings)
+    jobs = [(str(path), plant, seed, tuple(args.routes), args.duration, args.readings, tuple(args.set))
             for path in scenario_files(args.only) for plant in args.plants for seed in args.seeds]
     args.out.mkdir(parents=True, exist_ok=True)
     tic = time.perf_counter()

@@ -64,7 +64,7 @@ class BenchConfig:
     repeats: int = 3
     solver_agents: int = 16  # team size whose constrained problems are replayed per solver (else the first)
     coupled_agents: int = 16  # team size of the swap whose coupled problems are replayed per route (else the first)
-    solver: str | None = None  # the per-axis route of every closed loop (None: the scenes' own, proxqp)
+    solver: str | None = None  # the route of every problem of every closed loop (None: the scenes' own, compiled)
     large_agents: tuple[int, ...] = (128, 256)
     routes: tuple[str, ...] = ("proxqp", COMPILED)
     route_agents: tuple[int, ...] = (16, 64)
@@ -329,7 +329,7 @@ def markdown(results: dict, command: str) -> str:
              f"Machine: {m['processor']}, {m['cores']} cores (one used), {m['machine']}, Python {m['python']}, "
              f"MuJoCo {m['mujoco']}, NumPy {m['numpy']}. {results['config']['duration_s']:g} s simulated per run, "
              f"median of {results['config']['repeats']}, the closed loop and MuJoCo alone taking turns; route of the "
-             f"problems: {results['config'].get('solver') or 'the scenes’ own (the per-axis problems on proxqp, the coupled ones compiled)'}.", "",
+             f"problems: {results['config'].get('solver') or 'the scenes’ own (the compiled kernel, per-axis and coupled)'}.", "",
              "| scene | N | physics | closed loop [× real time] | MuJoCo alone [× real time] | cost ratio loop / MuJoCo | "
              "agent-steps constrained | axis solve median / p99 [µs] | agent step median / p99 [µs] | "
              "softened / QP failures |",

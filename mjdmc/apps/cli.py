@@ -192,7 +192,7 @@ def _parser() -> argparse.ArgumentParser:
                      help="avoidance (none: the same scenario without avoidance)")
     gen.add_argument("--name", help="scenario name (default KIND<N>)")
     gen.add_argument("--solver", help="control.solver of the scenario: the per-axis problems' QP backend, an "
-                     "installed qpsolvers backend (default: the DMC's, proxqp)")
+                     "installed qpsolvers backend or \"compiled\" (default: the DMC's, compiled)")
     gen.add_argument("--out", type=_path, required=True, metavar="FILE.toml", help="the scenario file to write")
     return parser
 

@@ -42,8 +42,8 @@ The scenario names its avoidance method and nothing else of it: the
 separating rule brings its own settings (range sensing, the tilt rows, the
 attitude-first mixer: `mjdmc.control.avoidance.separating.IMPLIED`,
 docs/avoidance.md); `--method none` writes the same scenario without
-avoidance; `--solver` sets `control.solver`, the QP backend of the
-per-axis problems (the coupled x-y-z problems of the separating rule have
+avoidance; `--solver` sets `control.solver`, the route of the
+per-axis problems (the compiled kernel by default; the coupled x-y-z problems of the separating rule have
 their own, `control.coupled_solver`, the compiled kernel by default:
 `mjdmc.control.optimization.compiled`).  The topology (required by the schema) is the
 undirected ring: with absolute goals and range sensing nobody uses it.  The

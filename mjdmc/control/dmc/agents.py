@@ -119,8 +119,8 @@ class DmcAgents:
         self._coupled_builder = coupled_groups
         #: the compiled kernel, where a route uses it (None: neither does; Numba is not imported)
         self._solve_compiled = None
-        if COMPILED in (config.coupled_route, config.solver):
-            if config.solver == COMPILED or coupled_rows:
+        if COMPILED in (config.coupled_route, config.axis_route):
+            if config.axis_route == COMPILED or coupled_rows:
                 self._load_compiled()
             else:  # rows that weigh one axis each: Numba is loaded only if coupled rows come all the same
                 self._coupled_builder = self._load_compiled_then_build
@@ -187,7 +187,7 @@ class DmcAgents:
         design = self.design
         if self.problem_hook is not None and group.batch.rows is not None:
             self.problem_hook(group, agents)
-        if (self.config.coupled_route if group.coupled else self.config.solver) == COMPILED:
+        if (self.config.coupled_route if group.coupled else self.config.axis_route) == COMPILED:
             solution = self._solve_compiled(group.batch, self.kernel)
         else:
             solution = solve_moves(group.batch, _Slots(self, agents[group.agent], group.slot), self.kernel)
@@ -230,7 +230,7 @@ class DmcAgents:
         key = (agent, slot)
         found = self._slots.get(key)
         if found is None:
-            solver = self.config.coupled_route if slot == COUPLED else self.config.solver
+            solver = self.config.coupled_route if slot == COUPLED else self.config.axis_route
             found = self._slots[key] = ProblemSlot(solver)
         return found
 

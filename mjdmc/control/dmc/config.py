@@ -64,8 +64,11 @@ class DmcConfig:
         barrier_weight: mu of (5.6).
         limits: whole-command bounds (Table 6.1).
         solver: how the per-axis problems (x, y, z, psi) are solved: a qpsolvers backend name for the
-            NumPy kernel's QPs (proxqp, the default), or "compiled" (the kernel compiled with Numba,
-            its own QP and LP solvers: `mjdmc.control.optimization.compiled`, ours).
+            NumPy kernel's QPs (proxqp: our persistent ProxSuite QP), or "compiled" (the kernel compiled
+            with Numba, its own QP and LP solvers: `mjdmc.control.optimization.compiled`, ours).  By
+            default (None) "compiled" in the barrier mode with mu > 0, the only mode it solves, and
+            proxqp otherwise: both reach the same optima to the kernel's tolerance, the compiled one in
+            a quarter of the time (docs/routes.md, BENCHMARKS.md).
         coupled_solver: the same for the coupled x-y-z problems (a rule that couples the axes: the
             separating rule, ours).  By default "compiled" (ours) in the barrier mode with mu > 0, the
             only mode it solves, and DAQP otherwise: on these problems (6 variables, a
@@ -101,8 +104,9 @@ class DmcConfig:
     setpoint_filter: float = setting(0.6, NUMBER, "alpha of the setpoint trajectory (4.4)", range="[0, 1)")
     barrier_weight: float = setting(1.0, NUMBER, "mu of the log barrier on the input rates (5.6)", range="[0, inf)")
     limits: ControlLimits = table(None, ControlLimits, ControlLimits())
-    solver: str = setting("proxqp", STRING, "how the per-axis problems are solved: a qpsolvers backend, or "
-                          "\"compiled\" (ours)", rule="installed")
+    solver: str | None = setting(None, STRING, "how the per-axis problems are solved: a qpsolvers backend, or "
+                                 "\"compiled\" (ours)", shown="`\"compiled\"` (barrier, mu > 0), else `\"proxqp\"`",
+                                 rule="installed")
     coupled_solver: str | None = setting(None, STRING, "the same for the coupled x-y-z problems of the separating "
                                          "rule", shown="`\"compiled\"` (barrier, mu > 0), else `\"daqp\"`",
                                          rule="installed")
@@ -138,12 +142,20 @@ class DmcConfig:
             raise ConfigError(f"control.control_horizon: expected an integer in [1, prediction_horizon], "
                               f"got {self.control_horizon}")
         kernel = KernelSettings(mode=self.input_constraint, barrier_weight=self.barrier_weight)
-        check_route(self.solver, "control.solver", kernel)
+        check_route(self.axis_route, "control.solver", kernel)
         check_route(self.coupled_route, "control.coupled_solver", kernel)
         if self.rate_bounds == "cumulative" and self.tilt_limit is not None:
             raise ConfigError("control.rate_bounds: 'cumulative' poses the per-axis problems in the inputs' "
                               "cumulative changes; it cannot be combined with control.tilt_limit (set "
                               "control.rate_bounds = \"command\")")
+
+    @property
+    def axis_route(self) -> str:
+        """How the per-axis problems are solved: `solver`, or when None (the default) the compiled kernel
+        in the barrier mode with mu > 0 (the only mode it solves) and proxqp otherwise."""
+        if self.solver is not None:
+            return self.solver
+        return COMPILED if self.input_constraint == "barrier" and self.barrier_weight > 0 else "proxqp"
 
     @property
     def coupled_route(self) -> str:
