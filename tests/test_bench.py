@@ -24,7 +24,7 @@ def test_bench_writes_json_and_replaces_the_markdown_section(tmp_path, capsys):
         assert row["mujoco_only_rtf"] * row["mujoco_only_wall_s"] == pytest.approx(0.3, rel=1e-12)
         assert row["cost_ratio"] == pytest.approx(row["mujoco_only_rtf"] / row["closed_loop_rtf"], rel=1e-12)
         assert row["axis_solve"]["count"] == 6 * 4 * 4  # 0.3 s / 0.05 s control steps x agents x axes
-    assert "proxqp" in results["solvers"]["by_solver"]
+    assert results["solvers"]["default"] == "compiled" and {"compiled", "proxqp"} <= set(results["solvers"]["by_solver"])
     # the routes of the swap's coupled problems (it has none in 0.3 s: their replay and counts are
     # test_the_coupled_problems_are_replayed_by_every_route's)
     coupled = results["coupled"]

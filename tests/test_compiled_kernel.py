@@ -324,3 +324,45 @@ def test_the_lp_runs_to_its_optimum_so_that_the_barrier_starts_inside_the_rows()
     rows = data["C"] @ ours.moves[0]
     assert np.all(rows >= data["low"] - settings.feasibility)
     np.testing.assert_allclose(ours.moves[0], reference.moves[0], rtol=0, atol=1e-6)
+
+
+@pytest.mark.parametrize("name", ["case1", "case2", "case3", "case4"])
+def test_the_per_axis_problems_recorded_in_a_thesis_flight_reach_the_numpy_kernels_optimum(name):
+    """Every constrained per-axis problem of 3 s of a thesis file (its own readings: rows on the moves;
+    Case 1's rows infeasible, so softened), recorded in flight and solved again by both kernels: the same
+    status and relaxation, the first moves (the ones applied) to 1e-3 and in the median to rounding.  The
+    barrier cost agrees to the Newton stopping test where the problem is well posed (Cases 2, 3); in
+    Case 1's softened problems and Case 4's rows infeasible by less than the relaxation threshold it does
+    not: a move of 1e-4 changes those rows by the feasibility tolerance (1e-7), so both kernels stop on
+    the rows at points whose costs differ (docs/routes.md, "The same optima")."""
+    from mjdmc.control.multiagent.team import dmc_controller
+    from mjdmc.run import simulate
+
+    recorded = []
+
+    def record(group, agents):
+        if not group.coupled:
+            recorded.append(group.batch)
+
+    scenario = load_scenario(f"thesis/{name}", ["duration=3"])
+    simulate(scenario, controller=lambda flown, built, links: dmc_controller(flown, built, links,
+                                                                             problem_hook=record))
+    settings = KernelSettings(barrier_weight=scenario.control.barrier_weight)
+    first, every, same_cost, softened = [], [], [], 0
+    for batch in recorded:
+        ours = compiled.solve_moves_compiled(batch, settings)
+        reference = solve_moves(batch, [ProblemSlot("proxqp") for _ in range(batch.size)], settings)
+        assert ours.status == reference.status
+        softened += ours.status.count("softened")
+        np.testing.assert_allclose(ours.relaxation, reference.relaxation, rtol=1e-5, atol=1e-7)
+        first += list(np.abs(ours.moves[:, 0] - reference.moves[:, 0]))
+        every += list(np.abs(ours.moves - reference.moves).ravel())
+        for b in range(batch.size):
+            J_ours, J_reference = _barrier_cost(batch, b, ours.moves[b]), _barrier_cost(batch, b, reference.moves[b])
+            same_cost.append(abs(J_ours - J_reference) <= 1e-8 * max(1.0, abs(J_reference)))
+    assert len(first) > 50
+    assert max(first) < 1e-3 and np.median(every) < 1e-7
+    if name == "case1":
+        assert softened == len(first)  # every constrained problem
+    if name in ("case2", "case3"):
+        assert np.mean(same_cost) > 0.99, np.mean(same_cost)

@@ -303,7 +303,7 @@ def solver_table(problems: list, n: int, timestep: float) -> dict:
     from mjdmc.control.optimization.compiled import solve_moves_compiled
 
     cfg = DmcConfig()
-    table = {"agents": n, "timestep_s": timestep, "problems": len(problems), "default": cfg.solver, "by_solver": {}}
+    table = {"agents": n, "timestep_s": timestep, "problems": len(problems), "default": cfg.axis_route, "by_solver": {}}
     times = []
     for _, batch in problems:  # the compiled kernel (ours), one problem at a time
         tic = time.perf_counter()
@@ -346,9 +346,9 @@ def markdown(results: dict, command: str) -> str:
                       f"N = {sv['agents']} closed loop ({sv['problems']} problems) and replayed through the kernel with each "
                       f"installed qpsolvers backend, and by the compiled kernel (`compiled`, ours: "
                       "`mjdmc.control.optimization.compiled`, the same barrier method with its own QP and LP). "
-                      f"The default `{sv['default']}` is our persistent ProxSuite "
+                      f"The default is `{sv['default']}`; `proxqp` is the NumPy kernel with our persistent ProxSuite "
                       "QP behind the verified active-set guess and the working set (`mjdmc.control.optimization.qp_backend`); "
-                      "the others get every QP through `qpsolvers.solve_qp`. Warnings = solver warnings "
+                      "the other backends get every QP through `qpsolvers.solve_qp`. Warnings = solver warnings "
                       "(inaccurate or iteration-limited solves).", "",
                   "| solver | median [µs] | p99 [µs] | vs default (median) | warnings |", "|---|---|---|---|---|"]
         lines += _timing_rows(sv["by_solver"], sv["default"], with_warnings=True)
@@ -367,8 +367,8 @@ def markdown(results: dict, command: str) -> str:
         lines += ["", f"The per-axis problems' routes side by side (`control.solver = \"{a}\"` and `\"{b}\"`): the "
                       f"{SOLVER_SCENE} ring flown on each and by MuJoCo alone, taking turns, median of "
                       f"{results['config']['repeats']}; closest pair and softened problems of each route's first "
-                      "run (the routes reach the same optima to the kernel's tolerance, so the trajectories part at "
-                      "rounding level).", "",
+                      "run (the routes reach the same optima to the kernel's tolerance, docs/routes.md; a flight amplifies "
+                      "what parts them, so the closest pairs can differ).", "",
                   f"| N | physics | {a} [× real time] | {b} [× real time] | wall {b} / {a} | cost ratio {a} / {b} "
                   f"| axis solve median {a} / {b} [µs] | closest pair {a} / {b} [m] | softened {a} / {b} |",
                   "|---|---|---|---|---|---|---|---|---|"]

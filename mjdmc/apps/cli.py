@@ -137,8 +137,8 @@ def _parser() -> argparse.ArgumentParser:
                        help="benchmark scenes (default all: the thesis' Case 2 rings crowded and spread, the "
                        "separating rule's swap; see mjdmc.apps.bench_scene)")
     bench.add_argument("--repeats", type=int, help="runs per measurement, the median is reported (default 3)")
-    bench.add_argument("--solver", help="QP backend of every problem of every closed loop, an installed qpsolvers "
-                       "backend (default: the scenes' own, proxqp; daqp for the coupled problems)")
+    bench.add_argument("--solver", help="route of every problem of every closed loop, \"compiled\" or an installed "
+                       "qpsolvers backend (default: the scenes' own, compiled)")
     bench.add_argument("--json", type=_path, default=Path("out") / "bench.json", help="results file")
     bench.add_argument("--markdown", type=_path, metavar="BENCHMARKS.md",
                        help="write the table between the bench markers of this file")

@@ -451,9 +451,10 @@ def causes(results: dict[str, dict[str, dict]]) -> list[str]:
     if ratios:
         out.append(f"Computation time: our mean per-axis time is {min(ratios):.0f}-{max(ratios):.0f}x below "
                    "Table 6.2's MATLAB numbers: all agents are stepped together in NumPy (`control.engine = "
-                   "batched`, an axis' time is its share), the QP of a Newton step is mostly answered by a "
-                   "KKT-verified active-set guess and otherwise exactly by enumeration (two variables) or by a "
-                   "persistent, warm-started ProxSuite solver, and "
+                   "batched`, an axis' time is its share), each problem's damped Newton iteration runs "
+                   "compiled with Numba (the default route, `control.solver = \"compiled\"`: the QP of a Newton "
+                   "step by a dual active-set method, the relaxation LP by a primal one; on the NumPy route, "
+                   "`\"proxqp\"`, by KKT-verified active-set guesses, enumeration or ProxSuite, and HiGHS), and "
                    "unconstrained problems need no QP. Runs share the CPU here (--jobs), so these times are upper "
                    "bounds; BENCHMARKS.md has single-core numbers.")
 

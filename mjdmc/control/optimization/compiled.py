@@ -35,11 +35,12 @@ iterates stay inside the box, so they never bind (the same optimum).
 
 Why compiled: the coupled x-y-z problems of the separating rule (6 variables, a few hundred
 rows) cost mostly NumPy's small-array calls, DAQP's and HiGHS' overheads (docs/avoidance.md,
-"The coupled problems' route").  Each problem is solved alone in a loop, so its answer does not
+"The coupled problems' route"); so do the per-axis problems (2 variables, up to n_p rows; the crowded
+ring's closed loop runs about 4x as fast on this route, BENCHMARKS.md).  Each problem is solved alone in a loop, so its answer does not
 depend on the batch it is in.
 
-Only the barrier mode with mu > 0 is compiled (`control.coupled_solver =
-"compiled"` requires it: `kernel.check_route`).  Numba compiles on the first
+Only the barrier mode with mu > 0 is compiled (`control.solver` or `control.coupled_solver =
+"compiled"` requires it: `kernel.check_route`); there it is the default route of both.  Numba compiles on the first
 call (cached on disk, `cache=True`) without fast-math, so results are
 IEEE-deterministic on one machine.
 """

@@ -38,7 +38,8 @@ reports "inexact": the last feasible iterate is kept (the metric
 
 The barrier mode also exists compiled (`mjdmc.control.optimization.compiled`,
 route "compiled", ours: the same steps one problem at a time, with its own
-QP and LP solvers), the default of the separating rule's coupled problems.
+QP and LP solvers), the default route of every problem in the barrier mode
+with mu > 0 (`control.solver`, `control.coupled_solver`).
 
 The kernel works on a batch of B problems of one shape at once (masks
 freeze the converged ones, so each problem takes exactly the iterates it

@@ -8,7 +8,7 @@ with +-inf in l, u where a row is inactive.  C is given with every call: for
 the thesis' per-axis problems it is the dynamic matrix G (constant), for a
 rule that couples axes it changes from step to step.
 
-* `ProxqpBackend` (solver "proxqp", the default): persistent
+* `ProxqpBackend` (solver "proxqp", the NumPy kernel's default backend): persistent
   `proxsuite.proxqp.dense.QP` objects, updated in place (H, g, C, l, u,
   box) and warm-started from the previous solution; rebuilt cold after a
   failed solve (a failure leaves a warm start that makes the next, feasible,
