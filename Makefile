@@ -60,6 +60,7 @@ bench: $(STAMP)
 	tools/ensure_gl.sh && $(BIN)/python tools/bench_outputs.py --markdown BENCHMARKS.md
 	$(BIN)/python tools/bench_recording.py --markdown BENCHMARKS.md
 	$(BIN)/python tools/bench_recording.py --agents 16 64 256 --markdown BENCHMARKS.md
+	$(BIN)/python tools/bench_startup.py --markdown BENCHMARKS.md
 
 bench-quick: $(STAMP)
 	$(BIN)/mjdmc bench --quick
