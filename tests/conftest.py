@@ -1,10 +1,37 @@
 import numpy as np
 import pytest
 
+from mjdmc.control.avoidance.rules import _RULES
 from mjdmc.control.feedback.state_feedback import StateFeedback, design_feedback
+from mjdmc.control.protocol import _CONTROLLERS
 from mjdmc.plant.quad import load_quad_params
 from mjdmc.plant.scene import Obstacle, SceneConfig, build_scene
+from mjdmc.sim.plant import _PLANTS
 from mjdmc.sim.stepping import Simulation
+
+
+def _defined_in_a_test(entry) -> bool:
+    module = getattr(getattr(entry, "factory", entry), "__module__", "") or ""
+    return module.startswith(("tests.", "test_"))
+
+
+@pytest.fixture(autouse=True)
+def forget_the_tests_own_plugins():
+    """Rules, controllers and plants that a test registers (defined in a test module) are forgotten after it,
+    and a built-in one it replaced comes back, so that no other test sees them (`mjdmc list`'s names, for
+    one, depend on what is registered)."""
+    registries = (_RULES, _CONTROLLERS, _PLANTS)
+    before = [(dict(r._entries), dict(r._built_in)) for r in registries]
+    yield
+    for registry, (entries, built_in) in zip(registries, before):
+        for name, entry in list(registry._entries.items()):
+            if entry is entries.get(name) or not _defined_in_a_test(entry):
+                continue
+            del registry._entries[name]
+            if name in entries:
+                registry._entries[name] = entries[name]
+            elif name in built_in:
+                registry._built_in[name] = built_in[name]
 
 
 @pytest.fixture(scope="session")
