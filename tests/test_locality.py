@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from mjdmc.control.dmc.config import DmcConfig
-from mjdmc.control.messages import Broadcasts
+from mjdmc.control.messages import Broadcasts, Inbox
 from mjdmc.control.multiagent.formation import FormationConfig
 from mjdmc.control.multiagent.network import Network
 from mjdmc.control.multiagent.team import build_team
@@ -69,3 +69,19 @@ def test_range_delivery_finds_the_same_messages_through_the_tree_as_testing_ever
         assert len(local) > 3 * len(receivers)  # a crowd: many pairs in range
     local, sender = network.within_range(position, np.arange(n), reach)
     assert 1 in sender[local == 0] and 3 not in sender[local == 2] and 5 in sender[local == 4]
+
+
+@pytest.mark.parametrize("shared", [True, False], ids=["broadcast plans (plan_of)", "a plan per message"])
+def test_the_messages_within_range_keep_their_own_plans(shared):
+    """`Inbox.within` keeps each kept message's plan, whether the plans are the broadcast rows (`plan_of`) or
+    one per message; the others' plans are not read."""
+    plans = np.arange(3 * 3 * 4, dtype=float).reshape(3, 3, 4)  # the three senders' broadcast plans
+    sender = np.array([1, 2, 0, 2])
+    position = np.array([[0.5, 0, 0], [9.0, 0, 0], [0, 0.8, 0], [0, 0, 0.2]])
+    inbox = Inbox(receiver=np.array([0, 0, 1, 1]), sender=sender, position=position, yaw=np.zeros(4),
+                  stamp=np.zeros(4), prediction=plans if shared else plans[sender],
+                  plan_of=sender if shared else None)
+    near = inbox.within(np.zeros((2, 3)), sensing_range=1.0)
+    assert near.sender.tolist() == [1, 0, 2]
+    kept = near.prediction[near.plan_index(np.arange(len(near)))]
+    np.testing.assert_array_equal(kept, plans[[1, 0, 2]])

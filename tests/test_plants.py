@@ -128,6 +128,17 @@ def test_metrics_name_the_plant_and_the_lowest_altitude(plant):
         assert m["min_altitude_m"] >= 0.0  # at rest on z = 0, then climbing: no ground needed to stay up
 
 
+@pytest.mark.parametrize("plant", PLANTS)
+def test_every_plant_counts_the_time_inside_the_scenarios_own_safety_distance(plant):
+    """2 r_s from `avoidance.safety_radius` on every plant: with r_s = 3 m Case 2's closest pair (4.7-4.8 m) is
+    inside 6 m for the whole second; with the default 0.75 m it never is."""
+    wide = simulate(load_scenario("thesis/case2", ["duration=1", f"plant={plant}", "avoidance.safety_radius=3"]))
+    assert wide.metrics["min_pair_distance_m"] < 6.0
+    assert wide.metrics["safety_violation_s"] == pytest.approx(1.0)
+    default = simulate(load_scenario("thesis/case2", ["duration=1", f"plant={plant}"])).metrics
+    assert default["min_pair_distance_m"] > 1.5 and default["safety_violation_s"] == 0.0
+
+
 def test_bad_plant_exits_2_with_one_line_naming_the_key(tmp_path, capsys):
     out = tmp_path / "out"
     assert main(["run", str(THESIS / "case2.toml"), "--set", "plant=rigid", "--out", str(out), "--quiet"]) == 2

@@ -539,3 +539,28 @@ def test_rotor_drag_and_ground_effect_are_the_forces_at_mujocos_rotors():
     np.testing.assert_allclose(data.xfrc_applied[body, :3], force, rtol=1e-9, atol=1e-12)
     np.testing.assert_allclose(data.xfrc_applied[body, 3:], torque, rtol=1e-9, atol=1e-12)
     assert abs(torque[0]) > 1e-3  # tilted near the ground: the lower rotors push harder
+
+
+def test_a_team_that_is_not_ours_keeps_its_commands_but_those_of_its_hovering_agents(feedback):
+    """A team controller without `step_agents` (not a DMC team): from agent 2's hover fault on, its command
+    is the position hold's, the others' are the team's own."""
+    from mjdmc.control.fallback import HoverFallback
+    from mjdmc.control.feedback.hold import PositionHold
+    from mjdmc.control.feedback.limits import ControlLimits
+    from mjdmc.faults import Fault
+    from mjdmc.plant.state import AgentStates
+
+    class Constant:
+        def compute(self, time, states):
+            return np.tile([0.1, -0.2, 0.3, 0.05], (states.n_agents, 1))
+
+    z = np.zeros((3, 3))
+    position = np.array([[0.0, 0, 1], [2.0, 1, 3], [4.0, 0, 2]])
+    states = AgentStates(position=position, velocity=z, euler=z.copy(), euler_rates=z.copy(), body_rates=z.copy())
+    limits = ControlLimits()
+    fallback = HoverFallback(Constant(), (Fault(agent=2, time=1.0, kind="hover"),), feedback, limits, 3)
+    np.testing.assert_array_equal(fallback.compute(0.5, states), Constant().compute(0.5, states))  # before it
+    command = fallback.compute(1.0, states)
+    np.testing.assert_array_equal(command[[0, 2]], Constant().compute(1.0, states)[[0, 2]])
+    hold = PositionHold(feedback, np.array([[2.0, 1, 3, 0]]), limits).compute(1.0, states.take(np.array([1])))
+    np.testing.assert_array_equal(command[1], hold[0])

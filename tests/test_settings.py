@@ -3,6 +3,7 @@ docs/cli.md's table all come from the declaration, and no configuration field is
 
 import copy
 import dataclasses
+import inspect
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -131,3 +132,44 @@ def test_one_declaration_gives_the_kind_the_check_the_default_and_the_row():
     with pytest.raises(ConfigError, match=r"^extra.mode: expected one of \['a', 'b'\], got 'c'$"):
         check_fields(Outer(mode="c"), "extra")
     assert "| `extra.level` | number | `2.0` | m | (0, 10] | how high |" in markdown_rows(keys)
+
+
+def _direct_cases():
+    """(class, field name, value out of range, the key the message must name) for every ranged setting of a
+    configuration that can be built from its defaults alone (the Python API's way in, not the file's)."""
+    cases = []
+    by_field = {id(k.field): k for k in KEYS if k.field is not None}
+    for cls in _classes(Scenario):
+        try:
+            cls()
+        except TypeError:  # a configuration with required fields (the scenario itself, the agents)
+            continue
+        for f in dataclasses.fields(cls):
+            key = by_field.get(id(f))
+            if key is None or key.array or key.setting.range is None or key.setting.kind not in (NUMBER, "integer"):
+                continue
+            cases.append(pytest.param(cls, f.name, _outside(key.setting.range), key.name,
+                                      id=f"{cls.__name__}.{f.name}"))
+    return cases
+
+
+#: the argument of each `validate` a configuration checks itself with when the scenario is read
+VALIDATE_ARGUMENTS = {"n_agents": 4, "sample_time": 0.05, "plant": "mujoco"}
+
+
+@pytest.mark.parametrize("cls, field, value, key", _direct_cases())
+def test_a_configuration_built_in_python_names_the_scenario_key_of_a_value_out_of_range(cls, field, value, key):
+    """Built and validated as the scenario reader does (its `validate`, where it has one, else at
+    construction): the one-line message names the key as the file writes it."""
+    with pytest.raises(ConfigError) as err:
+        config = cls(**{field: value})
+        validate = getattr(config, "validate", None)
+        if validate is not None:
+            (name,) = inspect.signature(validate).parameters
+            validate(VALIDATE_ARGUMENTS[name])
+    assert str(err.value).startswith(f"{key}: expected "), str(err.value)
+
+
+def test_the_direct_cases_cover_the_tables_a_user_builds():
+    covered = {p.values[0].__name__ for p in _direct_cases()}
+    assert {"ControlLimits", "DmcConfig"} <= covered, covered

@@ -48,3 +48,21 @@ def test_the_separating_steps_are_a_whole_number_from_zero(steps, ok):
         with pytest.raises(ConfigError, match=r"^avoidance.params.steps: expected an integer >= 0 \(0: the whole "
                                               r"horizon\), got "):
             config.validate(2)
+
+
+def test_a_hold_target_of_the_wrong_shape_is_one_line_naming_it(feedback):
+    from mjdmc.control.feedback.hold import PositionHold
+
+    with pytest.raises(ConfigError) as err:
+        PositionHold(feedback, np.zeros((2, 3)))
+    assert str(err.value) == "targets: expected shape (N, 4), got (2, 3)"
+
+
+@pytest.mark.parametrize("rate", [0.5, 1.0, 20.0])
+def test_sensing_rates_of_a_hertz_and_below_are_accepted_when_their_period_is_whole(rate):
+    """1/rate = 2 s, 1 s and 0.05 s are 40, 20 and 1 control periods of 0.05 s."""
+    from mjdmc.sim.sensing import SensingConfig
+
+    SensingConfig(rate=rate).validate(0.05)
+    with pytest.raises(ConfigError, match=r"^sensing.rate: expected a rate \[Hz\] whose period"):
+        SensingConfig(rate=rate * 1.5 if rate < 20 else 30.0).validate(0.05)
