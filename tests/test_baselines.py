@@ -1,6 +1,8 @@
 """The field's baselines (ORCA, barrier certificates, buffered Voronoi cells): each method's geometry against
 its paper's, computed here independently; their parameters' checks; one short MuJoCo flight each."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -128,6 +130,26 @@ def test_received_velocity_is_a_finite_difference_of_messages():
     now, v = motion.update(knowledge(0.05, [[0, 0, 0], [5, 0.1, 0]]))
     np.testing.assert_allclose(v[0], [0, 2.0, 0])
     np.testing.assert_allclose(now[0], [5, 0.1, 0])
+    # the same message again at 0.1 s (the new one lost): the estimate kept, the position carried forward
+    repeated = knowledge(0.1, [[0, 0, 0], [5, 0.1, 0]])
+    old = Inbox(*(getattr(repeated.inbox, f) for f in ("receiver", "sender", "position", "yaw")),
+                np.full(len(repeated.inbox), 0.05))
+    now, v = motion.update(dataclasses.replace(repeated, inbox=old))
+    np.testing.assert_allclose(v[0], [0, 2.0, 0])
+    np.testing.assert_allclose(now[0], [5, 0.2, 0])
+
+
+def test_orca_cone_of_a_small_combined_radius_by_hand():
+    """R = 0.5 m at 0.8 m: the cone's half-angle has sin = R / |p| = 0.625 (below 1 m as above it); v nearly
+    straight at the neighbour, and v towards the cone's side, each against the brute-force closest point."""
+    p, R, tau = np.array([0.8, 0.0, 0.0]), 0.5, 3.0
+    v = np.array([0.3, 0.05, 0.0])
+    n, u = orca_half_spaces(p[None], v[None], np.array([R]), tau, DT)
+    target = closest_on_cone(v, p, R, tau)
+    np.testing.assert_allclose(v + u[0], target, atol=2e-3)
+    v = np.array([1.0, 0.5, 0.0])  # towards the cone's side
+    n, u = orca_half_spaces(p[None], v[None], np.array([R]), tau, DT)
+    np.testing.assert_allclose(v + u[0], closest_on_cone(v, p, R, tau), atol=2e-3)
 
 
 # -- barrier certificates ----------------------------------------------------------------------------------------------

@@ -11,10 +11,8 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 from pettingzoo.test import parallel_api_test
 
-from mjdmc.control.messages import Broadcasts
 from mjdmc.envs import DmcPolicy, gym_env, parallel_env
 from mjdmc.envs.actions import axis_inputs_of_forces
-from mjdmc.envs.mixed import held_messages
 from mjdmc.envs.reward import SAFETY_PENALTY
 from mjdmc.errors import ConfigError, MjdmcError
 from mjdmc.plant.actuation import Actuation
@@ -198,16 +196,6 @@ def test_padding_slots_are_masked(tmp_path):
     assert np.array_equal(observations["q1"][-2:], [0, 0]) and not observations["q1"][12:20].any()
     assert np.array_equal(observations["q2"][-2:], [1, 0]) and not observations["q2"][16:20].any()
     assert np.array_equal(observations["q3"][-2:], [1, 1])
-
-
-def test_held_messages_stand_in_for_what_only_dmc_agents_send():
-    sent = Broadcasts(position=np.zeros((3, 3)), yaw=np.zeros(3), stamp=1.0, information=np.zeros((3, 3)),
-                      prediction=np.zeros((3, 3, 5)))
-    out = held_messages(sent, np.array([1]), np.array([[1.0, 2.0, 3.0]]), np.array([0.5]))
-    assert np.array_equal(out.position[1], [1, 2, 3]) and out.yaw[1] == 0.5
-    assert np.array_equal(out.information[1], [1, 2, 0.5])
-    assert np.array_equal(out.prediction[1], np.tile([[1.0], [2.0], [3.0]], 5))
-    assert not out.position[[0, 2]].any() and not sent.position.any()  # the others, and `sent`, untouched
 
 
 def test_reset_is_seeded_and_the_first_episode_flies_the_scenarios_seed(tmp_path):

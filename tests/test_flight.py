@@ -107,3 +107,27 @@ def test_unstable_physics_stops_the_run_with_a_clear_error():
     sim.scene.data.qvel[:] = 1e30  # MuJoCo flags the accelerations and resets the state
     with pytest.raises(SimulationError, match="physics unstable .*mjWARN_BADQVEL"):
         sim.advance()
+
+
+def test_an_override_of_a_controller_that_returns_integers_keeps_its_fractions():
+    """The caller's inputs for the agents it commands are written into a float copy of the controller's: a
+    controller that answers with integers (a plug-in's zeros) neither truncates them nor sees its own array
+    changed."""
+    from types import SimpleNamespace
+
+    from mjdmc.sim.loop import Override, control_step
+
+    answer = np.zeros((2, 4), dtype=int)
+
+    class Integers:
+        def compute(self, time, states):
+            return answer
+
+    applied = []
+    sim = SimpleNamespace(time=0.0, apply=lambda u, seen: applied.append(u) or SimpleNamespace(
+        forces=np.zeros((2, 4)), saturated=np.zeros(2, dtype=bool)))
+    override = Override(agents=np.array([1]), inputs=np.array([[0.25, -0.5, 1.75, 0.1]]))
+    record = control_step(sim, Integers(), None, None, override)
+    np.testing.assert_array_equal(applied[0][1], [0.25, -0.5, 1.75, 0.1])
+    np.testing.assert_array_equal(record.inputs[1], [0.25, -0.5, 1.75, 0.1])
+    assert not answer.any()

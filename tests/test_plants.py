@@ -139,6 +139,29 @@ def test_every_plant_counts_the_time_inside_the_scenarios_own_safety_distance(pl
     assert default["min_pair_distance_m"] > 1.5 and default["safety_violation_s"] == 0.0
 
 
+@pytest.mark.parametrize("plant", PLANTS)
+def test_a_monitor_sees_every_physics_step_at_its_own_time(plant, feedback):
+    """Two control periods under a position hold: a monitor gets each physics step's positions stamped k dt,
+    k = 1 .. 2 x substeps, the last one the position the plant reports at its own clock."""
+    scene = build_scene(SceneConfig(starts=((0.0, 0.0, 0.0, 0.0), (4.0, 0.0, 0.0, 0.0)), timestep=0.002))
+    sim = make_plant(plant, scene, 0.05, 1.5)
+    seen = []
+
+    class Spy:
+        def update_batch(self, times, positions):
+            seen.append((np.array(times), np.array(positions)))
+
+    sim.add_monitor(Spy())
+    hold = PositionHold(feedback, np.array([[0.0, 0.0, 1.0, 0.0], [4.0, 0.0, 1.0, 0.0]]))
+    for _ in range(2):
+        sim.apply(hold.compute(sim.time, sim.observe()), sim.observe())
+        sim.advance()
+        np.testing.assert_allclose(seen[-1][1][-1], sim.observe().position, atol=1e-12)
+    times = np.concatenate([t for t, _ in seen])
+    np.testing.assert_allclose(times, 0.002 * np.arange(1, 51), rtol=0, atol=1e-12)
+    assert sim.time == pytest.approx(0.1)
+
+
 def test_bad_plant_exits_2_with_one_line_naming_the_key(tmp_path, capsys):
     out = tmp_path / "out"
     assert main(["run", str(THESIS / "case2.toml"), "--set", "plant=rigid", "--out", str(out), "--quiet"]) == 2

@@ -564,3 +564,23 @@ def test_a_team_that_is_not_ours_keeps_its_commands_but_those_of_its_hovering_ag
     np.testing.assert_array_equal(command[[0, 2]], Constant().compute(1.0, states)[[0, 2]])
     hold = PositionHold(feedback, np.array([[2.0, 1, 3, 0]]), limits).compute(1.0, states.take(np.array([1])))
     np.testing.assert_array_equal(command[1], hold[0])
+
+
+def test_held_messages_stand_in_for_what_only_dmc_agents_send():
+    from mjdmc.control.multiagent.outsiders import held_messages
+
+    sent = Broadcasts(position=np.zeros((3, 3)), yaw=np.zeros(3), stamp=1.0, information=np.zeros((3, 3)),
+                      prediction=np.zeros((3, 3, 5)))
+    out = held_messages(sent, np.array([1]), np.array([[1.0, 2.0, 3.0]]), np.array([0.5]))
+    assert np.array_equal(out.position[1], [1, 2, 3]) and out.yaw[1] == 0.5
+    assert np.array_equal(out.information[1], [1, 2, 0.5])
+    assert np.array_equal(out.prediction[1], np.tile([[1.0], [2.0], [3.0]], 5))
+    assert not out.position[[0, 2]].any() and not sent.position.any()  # the others, and `sent`, untouched
+
+
+def test_a_channel_asked_for_no_receivers_delivers_an_empty_inbox():
+    channel = Channel(Network(np.array([[0, 1], [1, 0]])), CommunicationConfig(), 0.05, seed=0)
+    channel.transmit(_messages(2, 0))
+    inbox = channel.deliver(np.array([], dtype=int))
+    assert len(inbox) == 0 and inbox.position.shape == (0, 3)
+    assert len(channel.deliver(np.array([0, 1]))) == 2
