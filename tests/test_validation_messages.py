@@ -66,3 +66,14 @@ def test_sensing_rates_of_a_hertz_and_below_are_accepted_when_their_period_is_wh
     SensingConfig(rate=rate).validate(0.05)
     with pytest.raises(ConfigError, match=r"^sensing.rate: expected a rate \[Hz\] whose period"):
         SensingConfig(rate=rate * 1.5 if rate < 20 else 30.0).validate(0.05)
+
+
+@pytest.mark.parametrize("sensing_range, ok", [(1.51, True), (2.0, True), (1.5, False), (1.0, False)])
+def test_the_sensing_range_must_exceed_twice_the_safety_radius(sensing_range, ok):
+    """r_s = 0.75 m: any range beyond 2 r_s = 1.5 m is accepted, 1.5 m and less refused in one line."""
+    config = AvoidanceConfig("none", safety_radius=0.75, sensing_range=sensing_range)
+    if ok:
+        config.validate(4)
+    else:
+        with pytest.raises(ConfigError, match=r"^avoidance.sensing_range: expected a number of metres > 2 r_s = "):
+            config.validate(4)
