@@ -92,6 +92,20 @@ def test_a_rotor_on_a_rotated_site_is_refused(tmp_path):
         build_scene(SceneConfig(starts=STARTS[:1], quad_xml=robot))
 
 
+def test_a_rotor_without_a_gear_is_refused_with_mujocos_default_gear(tmp_path):
+    """A motor that writes no gear has MuJoCo's default (1, 0, 0, 0, 0, 0), a force along the site's x: refused,
+    not flown as a rotor of no thrust."""
+    text = Path(DEFAULT_QUAD_XML).read_text()
+    text = text.replace('<motor name="rotor3" class="rotor" site="rotor3" gear="0 0 1 0 0 -0.016"/>',
+                        '<motor name="rotor3" class="rotor" site="rotor3"/>')
+    assert 'site="rotor3"/>' in text
+    robot = tmp_path / "gearless_rotor.xml"
+    robot.write_text(text)
+    with pytest.raises(ConfigError, match=r"^quad model: rotor 'rotor3': expected gear \(0, 0, g, 0, 0, c\), got "
+                                          r"\[1.0, 0.0, 0.0, 0.0, 0.0, 0.0\]$"):
+        build_scene(SceneConfig(starts=STARTS[:1], quad_xml=robot))
+
+
 def test_the_physics_steps_compute_no_sensors_and_the_sensors_still_read_the_state():
     scene = build_scene(SceneConfig(starts=STARTS))
     sim = Simulation(scene)

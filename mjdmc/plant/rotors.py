@@ -28,13 +28,17 @@ from mjdmc.lazy import njit_on_first_call
 _MINVAL = 1e-15
 
 
+#: the gear MuJoCo gives an actuator that writes none: a force along the site's x axis
+MUJOCO_DEFAULT_GEAR = np.array([1.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+
+
 def joint_transmission(robot, free_joint) -> None:
     """Move every motor of the PyMJCF `robot` (one quad, attached under `free_joint`) from its site to
     `free_joint`, with the gear of the module docstring at the upright pose (z_b = e_z).  The site must
     be unrotated, in a body at the robot's origin, and the gear (0, 0, g, 0, 0, c)."""
     for motor in robot.find_all("actuator"):
         site = motor.site
-        gear = np.zeros(6) if motor.gear is None else np.asarray(motor.gear, dtype=float)
+        gear = MUJOCO_DEFAULT_GEAR if motor.gear is None else np.asarray(motor.gear, dtype=float)
         if site is None or any(getattr(site, k) is not None for k in ("quat", "euler", "axisangle", "xyaxes",
                                                                        "zaxis")):
             raise ConfigError(f"quad model: rotor {motor.name!r}: expected a motor on an unrotated site")
