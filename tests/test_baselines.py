@@ -384,6 +384,16 @@ def test_bad_params_are_one_line_errors_naming_the_key(tmp_path, method, overrid
     assert message.startswith(key + ":") and "\n" not in message
 
 
+@pytest.mark.parametrize("override, message", [
+    ("avoidance.params.time_horizon=0", "avoidance.params.time_horizon: expected seconds in (0, 10000], got 0"),
+    ("avoidance.params.margin=-0.1", "avoidance.params.margin: expected metres in [0, 10000], got -0.1"),
+])
+def test_a_bad_param_says_its_interval_open_or_closed(tmp_path, override, message):
+    with pytest.raises(ConfigError) as err:
+        swap4(tmp_path, "orca", overrides=[override])
+    assert str(err.value) == message
+
+
 @pytest.mark.parametrize("method, route", [("orca", "daqp"), ("cbf", "compiled"), ("bvc", "compiled")])
 def test_the_method_brings_the_arena_settings(tmp_path, method, route):
     s = swap4(tmp_path, method)
@@ -444,3 +454,13 @@ def test_bvc_is_safe_but_stops_short_in_the_symmetric_swap(tmp_path):
     assert m["min_pair_distance_m"] >= 2 * R_S
     assert m["quad_contacts"] == 0
     assert m["final_formation_error_m"] > 2.0
+
+
+def test_orcas_side_vector_is_z_cross_the_axis_or_x_cross_it_along_z():
+    """The perpendicular ORCA turns to when v lies on the axis: unit z x axis, or x x axis for a vertical axis
+    (so -axis gives its negative: two agents' choices mirror each other)."""
+    from mjdmc.control.avoidance.baselines.orca import _across
+
+    axis = np.array([[1.0, 0, 0], [0, 0, 1.0], [0, 0, -1.0], [0.6, 0, 0.8]])
+    np.testing.assert_allclose(_across(axis), [[0, 1.0, 0], [0, -1.0, 0], [0, 1.0, 0], [0, 1.0, 0]], atol=1e-12)
+    np.testing.assert_allclose(_across(-axis), -_across(axis), atol=1e-12)

@@ -317,3 +317,15 @@ def test_timer_adds_the_blocks_time_over_its_parts_to_the_indexed_entries_only()
     with pytest.raises(ValueError), timer(record, 1):
         raise ValueError  # the time of a block that raises is recorded too
     assert np.count_nonzero(record[1]) == 4
+
+
+def test_the_normalised_consensus_divides_by_the_in_degree_by_hand():
+    """Agent 0 hears 1 and 2 (d_0 = 2), agent 1 hears 0 (d_1 = 1), agent 2 hears nobody: own + (1/d_i) sum_j
+    (x_j - x_i - x_r,ij)."""
+    own = np.array([[0.0, 0.0], [4.0, 2.0], [1.0, -3.0]])
+    receiver, sender = np.array([0, 0, 1]), np.array([1, 2, 0])
+    relative = np.array([[1.0, 0.0], [0.0, -1.0], [-1.0, 0.0]])
+    out = consensus_update("normalised", own, own[sender], receiver, relative, np.array([2, 1, 0]), 0.05)
+    by_hand = [[((4 - 0 - 1) + (1 - 0 - 0)) / 2, ((2 - 0 - 0) + (-3 - 0 + 1)) / 2], [4 + (0 - 4 + 1), 2 + (0 - 2 - 0)],
+               [1.0, -3.0]]
+    np.testing.assert_allclose(out, by_hand)

@@ -224,3 +224,16 @@ def test_attitude_first_leaves_a_quad_whose_forces_fit_alone_whatever_the_others
     mixed = first.mix(np.vstack([fits, [[0.5, 0.0, 1.5, 0.02]]]))  # a third quad diving with a pitch torque
     assert mixed.forces[:2].tobytes() == alone.forces.tobytes() == (fits @ first._inverse_t).tobytes()
     assert not mixed.saturated[:2].any() and mixed.saturated[2].any()
+
+
+def test_the_attitude_first_mixer_mixes_each_quad_alone_in_a_batch(quad):
+    """Two saturated quads with different torque demands: each one's forces in the batch are its forces mixed
+    alone (the collective's range is per quad, never the batch's)."""
+    mixer = Mixer(quad, "attitude")
+    f = quad.max_rotor_force
+    requested = np.array([[-0.2 * f, 0.3 * f, 0.4 * f, 0.5 * f], [0.9 * f, 1.1 * f, 0.95 * f, 0.2 * f]])
+    wrench = requested @ mixer.allocation.T
+    together = mixer.mix(wrench).forces
+    for k in range(2):
+        np.testing.assert_allclose(together[k], mixer.mix(wrench[k:k + 1]).forces[0], atol=1e-12)
+    assert np.all((together >= 0) & (together <= f))

@@ -64,8 +64,11 @@ def test_sensing_rates_of_a_hertz_and_below_are_accepted_when_their_period_is_wh
     from mjdmc.sim.sensing import SensingConfig
 
     SensingConfig(rate=rate).validate(0.05)
-    with pytest.raises(ConfigError, match=r"^sensing.rate: expected a rate \[Hz\] whose period"):
-        SensingConfig(rate=rate * 1.5 if rate < 20 else 30.0).validate(0.05)
+    bad = rate * 1.5 if rate < 20 else 30.0
+    with pytest.raises(ConfigError) as err:
+        SensingConfig(rate=bad).validate(0.05)
+    assert str(err.value) == ("sensing.rate: expected a rate [Hz] whose period 1/rate is a whole number (>= 1) of "
+                              f"control periods (control.sample_time = 0.05 s: 20 Hz, 10 Hz, ...), got {bad}")
 
 
 @pytest.mark.parametrize("sensing_range, ok", [(1.51, True), (2.0, True), (1.5, False), (1.0, False)])
