@@ -80,3 +80,12 @@ def test_the_sensing_range_must_exceed_twice_the_safety_radius(sensing_range, ok
     else:
         with pytest.raises(ConfigError, match=r"^avoidance.sensing_range: expected a number of metres > 2 r_s = "):
             config.validate(4)
+
+
+def test_explicit_offsets_of_the_wrong_shape_are_one_line_naming_the_key():
+    from mjdmc.control.multiagent.formation import FormationConfig
+
+    config = FormationConfig(shape="explicit", offsets=[[0.0, 0.0], [1.0, 0.0], [2.0, 0.0]])
+    with pytest.raises(ConfigError) as err:
+        config.slot_offsets(4)
+    assert str(err.value) == "formation.offsets: expected 4 pairs [dx, dy], got shape (3, 2)"
