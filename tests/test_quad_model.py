@@ -1,8 +1,10 @@
+from pathlib import Path
+
 import mujoco
 import numpy as np
 import pytest
 
-from mjdmc.plant.quad import DEFAULT_QUAD_XML, ROTOR_NAMES
+from mjdmc.plant.quad import DEFAULT_QUAD_XML, ROTOR_NAMES, load_quad_params
 
 
 @pytest.fixture(scope="module")
@@ -58,3 +60,18 @@ def test_visual_geoms_do_not_collide_and_collision_geoms_do(model):
 
 def test_has_an_imu_site(model):
     assert mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, "imu") >= 0
+
+
+@pytest.mark.parametrize("reverse", [False, True], ids=["legs written top to bottom", "bottom to top"])
+def test_the_rest_height_is_the_feet_depth_whichever_way_the_legs_are_written(tmp_path, reverse):
+    """The legs' capsules end at z = -0.13 m with a radius of 0.01 m (models/quad.xml), so the quad's centre of mass
+    (its body origin) rests 0.14 m above the ground; a capsule written bottom to top is rotated by 180 degrees in
+    its geom frame, and the height must not change."""
+    text = Path(DEFAULT_QUAD_XML).read_text()
+    if reverse:
+        for a, b in (("0.15 0", "0.15 0"), ("0 -0.15", "0 -0.15"), ("-0.15 0", "-0.15 0"), ("0 0.15", "0 0.15")):
+            text = text.replace(f'fromto="{a} -0.01 {b} -0.13"', f'fromto="{b} -0.13 {a} -0.01"')
+        assert text.count("-0.13 ") == 4 and 'fromto="0.15 0 -0.13 0.15 0 -0.01"' in text
+    robot = tmp_path / "quad.xml"
+    robot.write_text(text)
+    assert load_quad_params(robot).rest_height == pytest.approx(0.14, abs=1e-12)

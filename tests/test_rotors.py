@@ -92,6 +92,16 @@ def test_a_rotor_on_a_rotated_site_is_refused(tmp_path):
         build_scene(SceneConfig(starts=STARTS[:1], quad_xml=robot))
 
 
+def test_a_rotor_whose_body_is_moved_is_refused_in_one_line(tmp_path):
+    text = Path(DEFAULT_QUAD_XML).read_text().replace('<body name="body" childclass="quad">',
+                                                      '<body name="body" childclass="quad" pos="0 0 0.01">')
+    robot = tmp_path / "moved_body.xml"
+    robot.write_text(text)
+    with pytest.raises(ConfigError) as err:
+        build_scene(SceneConfig(starts=STARTS[:1], quad_xml=robot))
+    assert str(err.value) == "quad model: rotor 'rotor1': its site's body must sit at the robot's origin, unrotated"
+
+
 def test_a_rotor_without_a_gear_is_refused_with_mujocos_default_gear(tmp_path):
     """A motor that writes no gear has MuJoCo's default (1, 0, 0, 0, 0, 0), a force along the site's x: refused,
     not flown as a rotor of no thrust."""
