@@ -9,6 +9,7 @@ import pytest
 from rerun.chunk import RrdReader
 
 from mjdmc.apps.cli import main
+from mjdmc.errors import ConfigError
 from mjdmc.control.feedback.hold import PositionHold
 from mjdmc.control.multiagent.team import build_team
 from mjdmc.plant.scene import Obstacle, SceneConfig, build_scene
@@ -194,3 +195,11 @@ def test_distance_monitor_counts_obstacle_time_and_the_lowest_altitude():
     assert monitor.min_altitude == -0.5
     assert monitor.obstacle_violation_time == pytest.approx(0.002)  # clearance 0.5 < r_s = 0.75 once; 1.0 is not
     assert monitor.min_obstacle_clearance == pytest.approx(0.5)
+
+
+def test_a_plant_registered_with_a_factory_that_cannot_be_called_is_one_line_naming_it():
+    from mjdmc.sim.plant import PlantCapabilities, register_plant
+
+    with pytest.raises(ConfigError) as err:
+        register_plant("no_factory", 5, capabilities=PlantCapabilities())
+    assert str(err.value) == "plant 'no_factory': factory: expected a callable, got 5"

@@ -262,6 +262,7 @@ def test_a_delayed_message_is_used_exactly_delay_later():
             np.testing.assert_array_equal(inbox.position[:, 0], [100 + k - 3, k - 3])
             np.testing.assert_array_equal(inbox.sender, [1, 0])
     assert channel.stats.age_max == pytest.approx(0.15)
+    assert channel.stats.summary()["age_mean_s"] == pytest.approx(0.15)  # every message in use is 0.15 s old
 
 
 def _inbox_spy(name: str) -> list:
@@ -584,3 +585,17 @@ def test_a_channel_asked_for_no_receivers_delivers_an_empty_inbox():
     inbox = channel.deliver(np.array([], dtype=int))
     assert len(inbox) == 0 and inbox.position.shape == (0, 3)
     assert len(channel.deliver(np.array([0, 1]))) == 2
+
+
+def test_the_other_agents_fly_on_while_one_hovers():
+    """A hover fault on agent 2 of Case 2 from 1 s (linear model): agent 2 turns back to the altitude it had then
+    (4.92 m) after its overshoot, the others fly on to the formation's 15 m (their commands are the team's, not
+    the hold's nor zeros)."""
+    result = simulate(load_scenario("thesis/case2", ["duration=6", "plant=linear",
+                                                     'faults=[{agent = 2, time = 1.0, kind = "hover"}]']))
+    t, z = result.trajectory["time"], result.trajectory["position"][:, :, 2]
+    at = {s: int(np.searchsorted(t, s)) for s in (1.0, 3.0)}
+    held = z[at[1.0], 1]
+    assert abs(z[-1, 1] - held) < abs(z[at[3.0], 1] - held)  # coming back after its overshoot
+    assert z[-1, 1] < z[at[3.0], 1] and z[-1, 1] < 6.0
+    np.testing.assert_allclose(z[-1, [0, 2]], 15.0, atol=0.5)  # at the formation's altitude, not coasting on
