@@ -19,7 +19,7 @@ import mjdmc.apps.run_files
 import mjdmc.run
 from mjdmc.apps.cli import main
 from mjdmc.errors import ConfigError, MjdmcError
-from mjdmc.apps.output import MARKER, signal_pending, signals_deferred
+from mjdmc.apps.output import MARKER, check_output_folder, signal_pending, signals_deferred
 from mjdmc.run import load_scenario, simulate
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -481,8 +481,6 @@ def test_api_flies_only_whole_numbers_of_control_periods():
 
 def test_the_committed_reproduction_figures_are_an_mjdmc_output_folder():
     """`make reproduce --doc docs/reproduction.md` replaces docs/reproduction/ (marked as ours)."""
-    from mjdmc.apps.output import check_output_folder
-
     assert (ROOT / "docs" / "reproduction" / MARKER).is_file()
     check_output_folder(ROOT / "docs" / "reproduction")
 
@@ -597,3 +595,13 @@ def test_a_read_only_output_folder_is_refused_before_simulating(user, capsys, no
         fails_cleanly([CASE2, "--out", "o", "--quiet"], user, capsys, "--out o: is read-only")
     finally:
         folder.chmod(0o755)
+
+
+def test_an_output_folder_in_a_symbolic_link_loop_is_one_line_naming_the_loop(tmp_path):
+    """Python resolves a link loop with a RuntimeError, which has no strerror: the message gives the error's own
+    text."""
+    (tmp_path / "a").symlink_to(tmp_path / "b")
+    (tmp_path / "b").symlink_to(tmp_path / "a")
+    with pytest.raises(ConfigError) as err:
+        check_output_folder(tmp_path / "a" / "o")
+    assert str(err.value) == f"--out {tmp_path / 'a' / 'o'}: cannot be checked (Symlink loop from '{tmp_path / 'a' / 'o'}')"

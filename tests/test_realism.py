@@ -599,3 +599,22 @@ def test_the_other_agents_fly_on_while_one_hovers():
     assert abs(z[-1, 1] - held) < abs(z[at[3.0], 1] - held)  # coming back after its overshoot
     assert z[-1, 1] < z[at[3.0], 1] and z[-1, 1] < 6.0
     np.testing.assert_allclose(z[-1, [0, 2]], 15.0, atol=0.5)  # at the formation's altitude, not coasting on
+
+
+def test_a_failed_rotor_is_commanded_0_n_from_its_fault_time_and_the_others_keep_theirs():
+    """`MotorOut.before_step`: agent 2's rotor 1 gets 0 N once MuJoCo's clock reaches the fault's time; its
+    other rotors and agent 1's keep what was commanded."""
+    from mjdmc.plant.scene import SceneConfig, build_scene
+    from mjdmc.sim.motor_out import MotorOut
+
+    scene = build_scene(SceneConfig(starts=((0.0, 0.0, 0.0, 0.0), (3.0, 0.0, 0.0, 0.0))))
+    out = MotorOut(scene, (Fault(agent=2, time=0.5, kind="motor_out"),))
+    scene.data.ctrl[:] = 4.0
+    scene.data.time = 0.25
+    out.before_step()
+    assert np.all(scene.data.ctrl == 4.0)  # before the fault
+    scene.data.time = 0.5
+    out.before_step()
+    failed = scene.actuator_ids[1, 0]
+    assert scene.data.ctrl[failed] == 0.0
+    assert np.all(np.delete(scene.data.ctrl, failed) == 4.0)
