@@ -333,8 +333,8 @@ def test_the_per_axis_problems_recorded_in_a_thesis_flight_reach_the_numpy_kerne
     status and relaxation, the first moves (the ones applied) to 1e-3 and in the median to rounding.  The
     barrier cost agrees to the Newton stopping test where the problem is well posed (Cases 2, 3); in
     Case 1's softened problems and Case 4's rows infeasible by less than the relaxation threshold it does
-    not: a move of 1e-4 changes those rows by the feasibility tolerance (1e-7), so both kernels stop on
-    the rows at points whose costs differ (docs/routes.md, "The same optima")."""
+    not: both kernels stop on the rows at points whose costs differ, for a reason not established
+    (docs/routes.md, "The same optima")."""
     from mjdmc.control.multiagent.team import dmc_controller
     from mjdmc.run import simulate
 

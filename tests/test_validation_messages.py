@@ -29,14 +29,19 @@ def test_a_valid_adjacency_comes_back_as_floats():
     assert a.dtype == float and a.tolist() == [[0.0, 1.0], [1.0, 0.0]]
 
 
-@pytest.mark.parametrize("floor, ok", [(0.0, True), (0.5, True), (2.0, True), (-0.1, False)])
-def test_the_evasion_floor_accepts_every_height_from_the_ground_up(floor, ok):
-    config = AvoidanceConfig("case1", distance=5.0, evasion_floor=floor)
+def _validates_for_four(config: AvoidanceConfig, ok: bool, refusal: str) -> None:
+    """`config.validate(4)` passes if `ok`, else raises the one-line ConfigError matching `refusal`."""
     if ok:
         config.validate(4)
     else:
-        with pytest.raises(ConfigError, match=r"^avoidance.evasion_floor: expected a number of metres >= 0, got -0.1$"):
+        with pytest.raises(ConfigError, match=refusal):
             config.validate(4)
+
+
+@pytest.mark.parametrize("floor, ok", [(0.0, True), (0.5, True), (2.0, True), (-0.1, False)])
+def test_the_evasion_floor_accepts_every_height_from_the_ground_up(floor, ok):
+    _validates_for_four(AvoidanceConfig("case1", distance=5.0, evasion_floor=floor), ok,
+                        r"^avoidance.evasion_floor: expected a number of metres >= 0, got -0.1$")
 
 
 @pytest.mark.parametrize("steps, ok", [(0, True), (1, True), (40, True), (True, False), (-1, False), (2.5, False)])
@@ -74,12 +79,8 @@ def test_sensing_rates_of_a_hertz_and_below_are_accepted_when_their_period_is_wh
 @pytest.mark.parametrize("sensing_range, ok", [(1.51, True), (2.0, True), (1.5, False), (1.0, False)])
 def test_the_sensing_range_must_exceed_twice_the_safety_radius(sensing_range, ok):
     """r_s = 0.75 m: any range beyond 2 r_s = 1.5 m is accepted, 1.5 m and less refused in one line."""
-    config = AvoidanceConfig("none", safety_radius=0.75, sensing_range=sensing_range)
-    if ok:
-        config.validate(4)
-    else:
-        with pytest.raises(ConfigError, match=r"^avoidance.sensing_range: expected a number of metres > 2 r_s = "):
-            config.validate(4)
+    _validates_for_four(AvoidanceConfig("none", safety_radius=0.75, sensing_range=sensing_range), ok,
+                        rf"^avoidance.sensing_range: expected a number of metres > 2 r_s = 1.5, got {sensing_range}$")
 
 
 def test_explicit_offsets_of_the_wrong_shape_are_one_line_naming_the_key():
