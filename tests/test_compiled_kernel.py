@@ -20,7 +20,7 @@ from mjdmc.control.optimization.kernel import KernelSettings, ProblemSlot, solve
 from mjdmc.control.optimization.problem import MoveBatch, Rows
 from mjdmc.control.optimization.qp_backend import DaqpBackend
 from mjdmc.control.optimization.relaxation import RelaxationLp
-from mjdmc.errors import ConfigError
+from mjdmc.errors import ConfigError, SimulationError
 from mjdmc.run import load_scenario
 from tests.test_qp_backends import random_problem
 
@@ -70,6 +70,59 @@ def test_the_qp_reports_infeasible_rows():
     C = np.array([[1.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
     low, high = np.array([2.0, -np.inf, -1.0]), np.array([np.inf, 1.0, 1.0])  # x0 >= 2 and x0 <= 1
     assert not compiled._qp(np.linalg.inv(H), g, *_one_sided(C, low, high), np.zeros(3))
+
+
+def test_a_warm_started_qp_returns_daqps_optimum_whatever_the_guess():
+    """The guessed rows are added first, if violated, then the most violated as usual: the optimum is DAQP's
+    for the optimum's own active set, a wrong guess, a guess in reverse order, and no guess; the rows it
+    reports active are tight there and at most one per variable."""
+    rng = np.random.default_rng(11)
+    warm_differs = 0
+    for _ in range(200):
+        n, m = int(rng.integers(2, 7)), int(rng.integers(1, 60))
+        H, g, C, low, high = random_problem(rng, n, m)
+        A, b, norms = _one_sided(C, low, high)
+        reference = DaqpBackend().solve(H, g, C, low, high)
+        Hinv = np.linalg.inv(H)
+        active = np.zeros(n, dtype=np.int64)
+        x = np.zeros(n)
+        q = compiled._qp_warm(Hinv, g, A, b, norms, x, active, 0)
+        assert 0 <= q <= n
+        tight = active[:q].copy()
+        guesses = [tight, tight[::-1], rng.choice(len(b), size=min(n, len(b)), replace=False)]
+        for guess in guesses:
+            given = np.zeros(n, dtype=np.int64)
+            given[:len(guess)] = guess
+            y = np.zeros(n)
+            q = compiled._qp_warm(Hinv, g, A, b, norms, y, given, len(guess))
+            assert 0 <= q <= n
+            np.testing.assert_allclose(y, reference, rtol=1e-7, atol=1e-8)
+            np.testing.assert_allclose(A[given[:q]] @ y, b[given[:q]], rtol=0, atol=1e-8)
+            warm_differs += not np.array_equal(np.sort(given[:q]), np.sort(tight))
+        np.testing.assert_allclose(x, reference, rtol=1e-7, atol=1e-8)
+        np.testing.assert_allclose(A[tight] @ x, b[tight], rtol=0, atol=1e-8)
+    assert warm_differs < 20  # the same optimum has the same active set, but for degenerate ties
+
+
+def test_a_warm_started_qp_reports_infeasible_rows():
+    H, g = np.eye(2), np.zeros(2)
+    C = np.array([[1.0, 0.0], [1.0, 0.0]])
+    A, b, norms = _one_sided(C, np.array([2.0, -np.inf]), np.array([np.inf, 1.0]))  # x0 >= 2 and x0 <= 1
+    for guess in ([0], [1], [1, 0]):
+        given = np.zeros(2, dtype=np.int64)
+        given[:len(guess)] = guess
+        assert compiled._qp_warm(np.linalg.inv(H), g, A, b, norms, np.zeros(2), given, len(guess)) == -1
+
+
+@pytest.mark.parametrize("bad", [0.5, np.nan])
+def test_an_empty_rate_box_is_named_and_nothing_is_solved(bad):
+    n = 2
+    lower, upper = -np.ones((3, n)), np.ones((3, n))
+    lower[1, 0] = bad if np.isnan(bad) else 2.0
+    upper[1, 0] = bad if np.isnan(bad) else 1.0 + bad
+    batch = MoveBatch(np.stack([np.eye(n)] * 3), np.zeros((3, n)), lower, upper)
+    with pytest.raises(SimulationError, match=r"move bounds are empty: lower \[.*\] >= upper \[.*\]"):
+        compiled.solve_moves_compiled(batch)
 
 
 def _infeasible_rows(rng, n, m):

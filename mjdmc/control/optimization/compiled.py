@@ -16,7 +16,12 @@ counters), with its two solvers replaced by compiled ones:
   rows (range space: H^-1 by Cholesky, (N'H^-1 N) solved afresh; the
   active set never holds more rows than variables).  It returns the exact
   optimum or reports the rows infeasible; it replaces the verified guesses
-  and DAQP of the NumPy route (the same optimum up to rounding);
+  and DAQP of the NumPy route (the same optimum up to rounding).  The QPs of
+  one problem's Newton steps share its rows, so each first adds those of the
+  previous QP's active rows that its start violates (the method may add any
+  violated row; the same optimum, in fewer scans of the rows: the
+  constrained per-axis problems solve in about two thirds of the time,
+  `tools/bench_kernel_versions.py`);
 * the relaxation LP (min s s.t. low - s <= C du <= high + s, du in the
   shrunk box, s >= 0) by a primal active-set method on the LP's inequality
   form (projected steepest descent in the null space of the active rows,
@@ -73,22 +78,22 @@ def solve_moves_compiled(batch: MoveBatch, settings: KernelSettings = KernelSett
     B, n = batch.size, batch.n
     if B == 0:
         return BatchSolution.empty(0, n)
-    check_bounds(batch)
     if batch.rows is None:
         C, low, high = np.zeros((B, 0, n)), np.zeros((B, 0)), np.zeros((B, 0))
     else:
         C, low, high = batch.rows.matrix, batch.rows.low, batch.rows.high
     f = np.ascontiguousarray
-    moves, status, newton, qp_calls, relaxation, failed = _solve_batch(
+    moves, status, newton, qp_calls, relaxation, failed, empty, lp_failed = _solve_batch(
         f(batch.hessian, dtype=float), f(batch.linear, dtype=float), f(batch.lower, dtype=float),
         f(batch.upper, dtype=float), f(C, dtype=float), f(low, dtype=float), f(high, dtype=float),
         float(settings.barrier_weight), float(settings.tolerance), int(settings.max_newton), float(settings.interior),
         float(settings.fraction_to_boundary), float(settings.armijo), float(settings.feasibility),
         float(settings.relaxation_threshold))
-    if (status == LP_FAILED).any():
+    if empty >= 0:
+        check_bounds(batch)  # raises, naming the problem
+    if lp_failed:
         raise SimulationError("least relaxation of the output constraints failed: the compiled LP did not converge")
-    return BatchSolution(moves, [_STATUS[int(s)] for s in status], newton.astype(int), qp_calls.astype(int),
-                         relaxation, failed.astype(bool))
+    return BatchSolution(moves, [_STATUS[s] for s in status.tolist()], newton, qp_calls, relaxation, failed)
 
 
 def warm_up() -> None:
@@ -181,6 +186,16 @@ def _qp(Hinv, g, A, b, norms, x):
     """Goldfarb-Idnani for min 1/2 x'Hx + g'x s.t. A x >= b (the one-sided rows of `_one_sided`); H^-1
     given.  Writes the optimum to x; returns True, or False when the rows are infeasible or the method
     stalls."""
+    return _qp_warm(Hinv, g, A, b, norms, x, np.empty(g.shape[0], dtype=np.int64), 0) >= 0
+
+
+@njit(cache=True)
+def _qp_warm(Hinv, g, A, b, norms, x, active, n_warm):
+    """`_qp` that first adds, in order, those of the rows active[:n_warm] (a guess of the optimum's active
+    set, e.g. the last QP's on the same rows) that are violated, then the most violated rows as usual:
+    Goldfarb and Idnani's method may add any violated row, and reaches the same optimum.  Writes the
+    optimum's active rows to active[:q] and returns q, or -1 when the rows are infeasible or the method
+    stalls."""
     n = g.shape[0]
     for i in range(n):
         t = 0.0
@@ -199,18 +214,28 @@ def _qp(Hinv, g, A, b, norms, x):
     rhs = np.zeros(n)
     a = np.zeros(n)
     held = np.zeros(A.shape[0], dtype=np.bool_)  # whether row k is active
+    guess = active.copy()
     steps = 0
+    tried = 0
     while True:
-        # the most violated constraint (violation over the row's norm)
-        worst, p = -QP_TOLERANCE, -1
-        for k in range(A.shape[0]):
-            v = _dot(A, k, x, n) - b[k]
-            if v < -QP_TOLERANCE and not held[k]:
-                s = v / norms[k]
-                if s < worst:
-                    worst, p = s, k
+        p = -1
+        while tried < n_warm and p < 0:  # the guessed rows first, those that are violated
+            k = guess[tried]
+            tried += 1
+            if not held[k] and _dot(A, k, x, n) - b[k] < -QP_TOLERANCE:
+                p = k
+        if p < 0:  # the most violated constraint (violation over the row's norm)
+            worst = -QP_TOLERANCE
+            for k in range(A.shape[0]):
+                v = _dot(A, k, x, n) - b[k]
+                if v < -QP_TOLERANCE and not held[k]:
+                    s = v / norms[k]
+                    if s < worst:
+                        worst, p = s, k
         if p < 0:
-            return True
+            for k in range(q):
+                active[k] = W[k]
+            return q
         bound = b[p]
         for j in range(n):
             a[j] = A[p, j]
@@ -218,7 +243,7 @@ def _qp(Hinv, g, A, b, norms, x):
         while True:
             steps += 1
             if steps > MAX_QP_STEPS:
-                return False
+                return -1
             for i in range(n):
                 t = 0.0
                 for j in range(n):
@@ -236,7 +261,7 @@ def _qp(Hinv, g, A, b, norms, x):
                             t += N[j, i] * HN[j, k]
                         M[i, k] = t
                 if not _solve_small(M, rhs, q, r):
-                    return False
+                    return -1
             for i in range(n):
                 t = Hp[i]
                 for k in range(q):
@@ -252,7 +277,7 @@ def _qp(Hinv, g, A, b, norms, x):
                 aHa += Hp[j] * a[j]
             if q == n or za <= 1e-14 * aHa:  # a is (numerically) a combination of the active normals
                 if drop < 0:
-                    return False  # the rows are infeasible
+                    return -1  # the rows are infeasible
                 for k in range(q):
                     u[k] -= t1 * r[k]
                 u[q] += t1
@@ -546,6 +571,8 @@ def _solve_one(H, c, lower, upper, C, lo, hi, mu, tol, max_newton, interior, ftb
     norms = np.empty(2 * C.shape[0])
     m = _one_sided(C, lo, hi, lower, upper, A, b, norms)
     A, b, norms = A[:m], b[:m], norms[:m]
+    active = np.empty(n, dtype=np.int64)  # the last QP's active rows, the next QP's first guess
+    n_active = 0
     inner_low = np.empty(n)
     inner_up = np.empty(n)
     for i in range(n):
@@ -571,8 +598,10 @@ def _solve_one(H, c, lower, upper, C, lo, hi, mu, tol, max_newton, interior, ftb
             x[:] = zero
         else:
             guess = np.empty(n)
-            ok = _qp(Hinv, c, A, b, norms, guess)
+            q = _qp_warm(Hinv, c, A, b, norms, guess, active, 0)
+            ok = q >= 0
             if ok:
+                n_active = q
                 for i in range(n):
                     guess[i] = min(max(guess[i], inner_low[i]), inner_up[i])
                 ok = _satisfied(A, b, guess, feasibility)
@@ -628,8 +657,10 @@ def _solve_one(H, c, lower, upper, C, lo, hi, mu, tol, max_newton, interior, ftb
                 qp_calls += 1
                 for k in range(m):
                     b_s[k] = b[k] - _dot(A, k, x, n)
-                if _qp(hinv, grad, A, b_s, norms, s_qp):
+                q = _qp_warm(hinv, grad, A, b_s, norms, s_qp, active, n_active)
+                if q >= 0:
                     step[:] = s_qp
+                    n_active = q
                 else:  # keep the feasible iterate, flag it
                     status = INEXACT if status == OPTIMAL else status
                     counters[3] = 1
@@ -665,19 +696,27 @@ def _solve_one(H, c, lower, upper, C, lo, hi, mu, tol, max_newton, interior, ftb
 
 @njit(cache=True)
 def _solve_batch(H, c, lower, upper, C, lo, hi, mu, tol, max_newton, interior, ftb, armijo, feasibility, threshold):
+    """Every problem of the batch, one at a time: (moves, status, Newton iterations, QP calls, s*, failed,
+    the first problem whose rate box is empty or -1 (then nothing is solved), whether a relaxation LP failed)."""
     B, n = c.shape
     moves = np.zeros((B, n))
     status = np.zeros(B, dtype=np.int64)
     newton = np.zeros(B, dtype=np.int64)
     qp_calls = np.zeros(B, dtype=np.int64)
     relaxation = np.zeros(B)
-    failed = np.zeros(B, dtype=np.int64)
+    failed = np.zeros(B, dtype=np.bool_)
+    for b in range(B):
+        for i in range(n):
+            if not lower[b, i] < upper[b, i]:
+                return moves, status, newton, qp_calls, relaxation, failed, b, False
     counters = np.zeros(4, dtype=np.int64)
     x = np.zeros(n)
+    lp_failed = False
     for b in range(B):
         counters[:] = 0
         relaxation[b] = _solve_one(H[b], c[b], lower[b], upper[b], C[b], lo[b], hi[b], mu, tol, max_newton,
                                    interior, ftb, armijo, feasibility, threshold, x, counters)
         moves[b] = x
-        status[b], newton[b], qp_calls[b], failed[b] = counters[0], counters[1], counters[2], counters[3]
-    return moves, status, newton, qp_calls, relaxation, failed
+        status[b], newton[b], qp_calls[b], failed[b] = counters[0], counters[1], counters[2], counters[3] != 0
+        lp_failed = lp_failed or counters[0] == LP_FAILED
+    return moves, status, newton, qp_calls, relaxation, failed, -1, lp_failed
