@@ -329,3 +329,13 @@ def test_the_normalised_consensus_divides_by_the_in_degree_by_hand():
     by_hand = [[((4 - 0 - 1) + (1 - 0 - 0)) / 2, ((2 - 0 - 0) + (-3 - 0 + 1)) / 2], [4 + (0 - 4 + 1), 2 + (0 - 2 - 0)],
                [1.0, -3.0]]
     np.testing.assert_allclose(out, by_hand)
+
+
+def test_predictions_started_from_integer_outputs_hold_fractional_values():
+    """Starts given as whole numbers (a list of ints) still give a float prediction: the corrections and
+    moves of later steps add fractions of a metre to it."""
+    pred = FreeResponses([[1, 2, 3]] * 4, [[2, 1, 0, 0]])
+    one = np.array([0])
+    pred.correct(one, np.array([[2.25, 1.0, 0.0, 0.0]]))
+    pred.apply(one, np.array([[0.5, 0.0, 0.0, 0.0]]))
+    np.testing.assert_allclose(pred.values[0, 0], [2.25, 2.75, 3.25, 3.75], rtol=0, atol=1e-15)
