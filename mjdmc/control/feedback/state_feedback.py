@@ -76,10 +76,18 @@ class StateFeedback:
         self.output_gain = np.array([design.gains[a][0] for a in AXES])
 
     def feedback(self, states: AgentStates) -> np.ndarray:
-        """(N, 4) feedback part u_f = -K s in axis order (x, y, z, psi).  (Row by row, not a BLAS
-        product, so that an agent's u_f does not depend on how many agents are computed with it.)"""
-        s = axis_states(states)
-        return np.column_stack([-np.sum(s[a] * k, axis=1) for a, k in zip(AXES, self._gains)])
+        """(N, 4) feedback part u_f = -K s in axis order (x, y, z, psi), s of `axis_states`.  (Agent by
+        agent, each sum from 0 in the states' order, as `np.sum` adds so few terms: an agent's u_f does not
+        depend on how many agents are computed with it.)"""
+        theta_w, phi_w, theta_w_dot, phi_w_dot = world_tilt(states.euler, states.euler_rates)
+        p, v, yaw, yaw_rate = states.position, states.velocity, states.euler[:, 2], states.euler_rates[:, 2]
+        kx, ky, kz, kpsi = self._gains
+        u = np.empty((len(p), 4))
+        u[:, 0] = -(0.0 + p[:, 0] * kx[0] + v[:, 0] * kx[1] + theta_w * kx[2] + theta_w_dot * kx[3])
+        u[:, 1] = -(0.0 + p[:, 1] * ky[0] + v[:, 1] * ky[1] + phi_w * ky[2] + phi_w_dot * ky[3])
+        u[:, 2] = -(0.0 + p[:, 2] * kz[0] + v[:, 2] * kz[1])
+        u[:, 3] = -(0.0 + yaw * kpsi[0] + yaw_rate * kpsi[1])
+        return u
 
     def command(self, states: AgentStates, reference_input: np.ndarray | None = None) -> np.ndarray:
         """(N, 4) axis inputs u = u_f + v."""
