@@ -85,3 +85,30 @@ def test_step_response_reaches_the_closed_loop_dc_gain():
     g = step_response(design.models["x"], design.gains["x"], 0.05, 180)
     t95 = (np.argmax(g >= 0.95 / design.gains["x"][0]) + 1) * 0.05
     assert t95 == pytest.approx(7.75, abs=0.051)
+
+
+def test_the_feedback_is_minus_table_6_1s_gains_times_each_axis_state():
+    """u_f = -K s per axis, against the designed gains and the states written out: at yaw 0 the world tilt is
+    the body tilt, so s_x = (x, vx, theta, theta_dot), s_y = (y, vy, phi, phi_dot), s_z = (z, vz),
+    s_psi = (psi, psi_dot) (yaw 0, yaw rate r: the world tilt rates gain the r-terms of `world_tilt`)."""
+    from mjdmc.control.feedback.state_feedback import StateFeedback
+    from mjdmc.plant.state import AgentStates
+
+    rng = np.random.default_rng(3)
+    n = 5
+    position, velocity = rng.normal(size=(n, 3)), rng.normal(size=(n, 3))
+    euler = np.column_stack([rng.normal(scale=0.1, size=(n, 2)), np.zeros(n)])
+    rates = rng.normal(scale=0.1, size=(n, 3))
+    states = AgentStates(position, velocity, euler, rates, np.zeros((n, 3)))
+    design = design_feedback(mass=2.0, gravity=9.81, convention="thesis")  # its gains are Table 6.1's (test above)
+    u = StateFeedback(design).feedback(states)
+    phi, theta = euler[:, 0], euler[:, 1]
+    phi_dot, theta_dot, yaw_rate = rates.T
+    K = design.gains
+    by_hand = np.column_stack([
+        -(K["x"] @ np.array([position[:, 0], velocity[:, 0], theta, theta_dot + yaw_rate * phi])),
+        -(K["y"] @ np.array([position[:, 1], velocity[:, 1], phi, phi_dot - yaw_rate * theta])),
+        -(K["z"] @ np.array([position[:, 2], velocity[:, 2]])),
+        -(K["psi"] @ np.array([np.zeros(n), yaw_rate])),
+    ])
+    np.testing.assert_allclose(u, by_hand, rtol=0, atol=1e-12)
