@@ -112,3 +112,12 @@ def test_the_feedback_is_minus_table_6_1s_gains_times_each_axis_state():
         -(K["psi"] @ np.array([np.zeros(n), yaw_rate])),
     ])
     np.testing.assert_allclose(u, by_hand, rtol=0, atol=1e-12)
+
+
+def test_the_control_limits_clip_each_axis_to_its_own_symmetric_bound():
+    from mjdmc.control.feedback.limits import ControlLimits
+
+    limits = ControlLimits(torque=3.0, thrust=5.0)
+    inputs = np.array([[-100.0, 100.0, -100.0, 100.0], [100.0, -100.0, 100.0, -100.0], [1.0, -2.0, 4.5, -2.5]])
+    np.testing.assert_array_equal(limits.clip(inputs), [[-3.0, 3.0, -5.0, 3.0], [3.0, -3.0, 5.0, -3.0],
+                                                        [1.0, -2.0, 4.5, -2.5]])
