@@ -178,17 +178,17 @@ def test_commands_stay_within_the_limits_and_reach_the_torque_limit(flight, mode
 
 # -- the thesis' full runs (slow) ----------------------------------------------------------------------
 
-def fly(name):
-    return simulate(load_scenario(ROOT / "scenarios" / "thesis" / f"{name}.toml")).metrics
+def fly(name, *overrides):
+    return simulate(load_scenario(ROOT / "scenarios" / "thesis" / f"{name}.toml", list(overrides))).metrics
 
 
 def test_baseline_violates_the_safety_distance_so_the_case_tests_are_not_vacuous():
-    m = fly("baseline")
+    m = fly("baseline", "duration=8")  # the thesis: Q2-3 and Q1-4 conflict between 3 and 6 s
     assert m["min_pair_distance_m"] < SAFETY and m["quad_contacts"] > 0
 
 
 def test_case4_baseline_hits_the_obstacles():
-    m = fly("case4_baseline")
+    m = fly("case4_baseline", "duration=15")  # the thesis: the agents enter the obstacles between 1 and 13 s
     assert m["min_obstacle_clearance_m"] < SAFETY and m["obstacle_contacts"] > 0
 
 
