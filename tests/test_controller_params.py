@@ -101,3 +101,27 @@ def test_the_examples_gains_are_its_validated_parameters(user, no_simulation, ca
     fails_cleanly(["thesis/baseline", "--quiet", "--set", "controller=pd_slots", "--set",
                    "controller_params.tilt_max=2.0"], user, capsys,
                   "mjdmc: error: controller_params.tilt_max: expected radians in (0, pi/2), got 2.0\n")
+
+
+def test_the_parameters_of_a_built_in_controller_not_imported_yet(monkeypatch):
+    """`controller_params` for a built-in whose module is not imported yet (as in a fresh process): the
+    built-ins take no parameters, so none, and a given one is an unknown key."""
+    from mjdmc.control import protocol
+    from mjdmc.registry import Registry
+
+    fresh = Registry("controller", "controller", built_in=protocol.BUILT_IN_CONTROLLERS)
+    monkeypatch.setattr(protocol, "_CONTROLLERS", fresh)
+    assert fresh.pending("dmc")
+    assert protocol.controller_params("dmc", {}, 4) == {}
+    with pytest.raises(ConfigError, match=r"^controller_params\.gain: unknown key \(controller = 'dmc' has no"):
+        protocol.controller_params("dmc", {"gain": 1.0}, 4)
+    assert fresh.pending("dmc")  # nothing was imported
+
+
+def test_the_dmc_teams_default_lead_is_the_formations():
+    import inspect
+
+    from mjdmc.control.multiagent.formation import FormationConfig
+    from mjdmc.control.multiagent.team import DmcTeam
+
+    assert inspect.signature(DmcTeam).parameters["lead"].default == FormationConfig().lead

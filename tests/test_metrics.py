@@ -137,3 +137,23 @@ def test_softened_problems_and_qp_failures_are_the_controllers_two_counters():
     metrics = simulate(load_scenario("thesis/case2", ["duration=0.25", "plant=linear"]), controller=Counting()).metrics
     assert metrics["softened_problems"] == 5 * 3 and metrics["qp_failures"] == 5 * 1
     assert "qp_inexact" not in metrics
+
+
+def test_the_completion_report_of_an_agent_stuck_off_its_slot_by_hand():
+    """Two agents 2 m apart whose slots are 4 m apart along x: each 1 m off its slot, at rest over the
+    report's last 10 s, so both are "stuck"; every documented field of an entry (docs/metrics.md), by hand."""
+    from mjdmc.sim.metrics import completion_report
+
+    time = np.linspace(0.0, 20.0, 201)
+    position = np.zeros((201, 2, 3))
+    position[:, 0] = [-2.0, 0.0, 5.0]
+    position[:, 1] = [0.0, 0.0, 5.0]
+    offsets, altitudes = np.array([[-2.0, 0.0], [2.0, 0.0]]), np.array([5.0, 5.0])
+    report = completion_report(time, position, np.zeros_like(position), offsets, altitudes,
+                               np.array([[0.0, 3.0, 5.0]]), np.array([1.0]))
+    assert report["agents_off_slot"] == 2 and report["stuck"] == 2 and report["near"] == 0
+    second = report["agents"][1]
+    assert second == {"agent": 2, "verdict": "stuck", "slot_error_m": pytest.approx(1.0),
+                      "slot_error_before_m": pytest.approx(1.0), "window_s": pytest.approx(10.0),
+                      "mean_speed_mps": 0.0, "nearest_agent": 1, "nearest_agent_m": pytest.approx(2.0),
+                      "nearest_obstacle": 1, "nearest_obstacle_m": pytest.approx(2.0)}

@@ -203,3 +203,10 @@ def test_a_plant_registered_with_a_factory_that_cannot_be_called_is_one_line_nam
     with pytest.raises(ConfigError) as err:
         register_plant("no_factory", 5, capabilities=PlantCapabilities())
     assert str(err.value) == "plant 'no_factory': factory: expected a callable, got 5"
+
+
+def test_an_unknown_thesis_model_is_named_in_one_line():
+    from mjdmc.plant.thesis_models import thesis_model
+
+    with pytest.raises(ConfigError, match=r"^plant: expected one of \('linear', 'nonlinear'\), got 'mujoco2'$"):
+        thesis_model("mujoco2", 2.0, 9.81, 0.002)
