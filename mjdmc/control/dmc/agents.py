@@ -32,8 +32,7 @@ rule's rows) into the same record with `timer`.
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Iterator
-from contextlib import contextmanager
+from collections.abc import Callable
 
 import numpy as np
 
@@ -60,14 +59,20 @@ SOLVER_COUNTERS = ("constrained", "softened", "inexact", "qp_calls", "newton_ite
 ProblemHook = Callable[[ProblemGroup, np.ndarray], None]
 
 
-@contextmanager
-def timer(record: np.ndarray, index=(), parts: float = 1.0) -> Iterator[None]:
-    """Add the wall-clock time the block takes [s], divided by `parts`, to `record[index]`."""
-    start = time.perf_counter()
-    try:
-        yield
-    finally:
-        record[index] += (time.perf_counter() - start) / parts
+class timer:
+    """`with timer(record, index, parts):` adds the wall-clock time the block takes [s], divided by
+    `parts`, to `record[index]` (also when the block raises)."""
+
+    __slots__ = ("record", "index", "parts", "start")
+
+    def __init__(self, record: np.ndarray, index=(), parts: float = 1.0):
+        self.record, self.index, self.parts = record, index, parts
+
+    def __enter__(self) -> None:
+        self.start = time.perf_counter()
+
+    def __exit__(self, *exc) -> None:
+        self.record[self.index] += (time.perf_counter() - self.start) / self.parts
 
 
 def measured_outputs(own: AgentStates) -> np.ndarray:
