@@ -192,6 +192,17 @@ def test_case4_baseline_hits_the_obstacles():
     assert m["min_obstacle_clearance_m"] < SAFETY and m["obstacle_contacts"] > 0
 
 
+def test_case2_with_two_options_of_ours_is_safe_at_small_tilt_in_mujoco():
+    """`avoidance.rule = "side"` with tilt rows at the thesis' small-angle condition (0.245 rad) keeps
+    Case 2's pairs 2 r_s apart in MuJoCo, where the file as written does not (docs/readings.md; 20 of 20
+    jittered starts there).  The conflicts are over by 25 s."""
+    written = fly("case2", "duration=30")
+    ours = fly("case2", "duration=30", "avoidance.rule=side", "control.tilt_limit=0.245")
+    assert written["min_pair_distance_m"] < SAFETY
+    assert ours["min_pair_distance_m"] >= SAFETY and ours["quad_contacts"] == 0
+    assert max(ours["max_abs_roll_rad"], ours["max_abs_pitch_rad"]) <= 0.35
+
+
 @pytest.mark.slow
 def test_case2_keeps_every_pair_apart_and_reaches_consensus():
     assert_safe(fly("case2"), airborne=False, consensus=True)
