@@ -605,3 +605,17 @@ def test_an_output_folder_in_a_symbolic_link_loop_is_one_line_naming_the_loop(tm
     with pytest.raises(ConfigError) as err:
         check_output_folder(tmp_path / "a" / "o")
     assert str(err.value) == f"--out {tmp_path / 'a' / 'o'}: cannot be checked (Symlink loop from '{tmp_path / 'a' / 'o'}')"
+
+
+@pytest.mark.skipif(not Path("/proc/self/status").exists(), reason="the umask is read from /proc on Linux")
+def test_the_umask_is_read_without_setting_it(monkeypatch):
+    from mjdmc.apps import output
+
+    mask = os.umask(0o027)
+    os.umask(mask)
+
+    def refuse(_):
+        raise AssertionError("os.umask was called")
+
+    monkeypatch.setattr(output.os, "umask", refuse)
+    assert output.umask() == mask

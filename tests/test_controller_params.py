@@ -125,3 +125,11 @@ def test_the_dmc_teams_default_lead_is_the_formations():
     from mjdmc.control.multiagent.team import DmcTeam
 
     assert inspect.signature(DmcTeam).parameters["lead"].default == FormationConfig().lead
+
+
+def test_a_registered_controllers_defaults_fill_the_parameters_the_scenario_leaves_out():
+    from mjdmc.control.protocol import controller_params
+
+    register_controller("probe_defaults", lambda scenario, scene: Still(), defaults={"gain": 2.0, "mode": "b"},
+                        replace=True)
+    assert controller_params("probe_defaults", {"mode": "c"}, 3) == {"gain": 2.0, "mode": "c"}

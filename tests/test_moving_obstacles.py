@@ -124,6 +124,8 @@ def test_the_agents_read_moving_spheres_with_the_sensing_noise_and_only_within_r
     np.testing.assert_allclose(centers.std(axis=0), 0.05, rtol=0.1)
     np.testing.assert_allclose(velocities.std(axis=0), 0.02, rtol=0.1)
     assert not np.array_equal(centers[0, 0], centers[0, 1])  # each agent its own reading
+    noise = velocities - [2.0, 0.0, 0.0]  # each agent and component its own velocity noise, uncorrelated
+    assert np.abs(np.corrcoef(noise.reshape(2000, -1).T) - np.eye(6)).max() < 0.1
     again = ObstacleSensor(scene, position_noise=0.05, velocity_noise=0.02, seed=4).read(1.5, np.zeros((2, 3)))
     np.testing.assert_array_equal(again[0], readings[0][0])  # seeded
     from mjdmc.control.multiagent.team import dmc_controller

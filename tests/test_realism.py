@@ -618,3 +618,28 @@ def test_a_failed_rotor_is_commanded_0_n_from_its_fault_time_and_the_others_keep
     failed = scene.actuator_ids[1, 0]
     assert scene.data.ctrl[failed] == 0.0
     assert np.all(np.delete(scene.data.ctrl, failed) == 4.0)
+
+
+def test_the_model_sensors_read_the_specific_force_of_a_hover_a_roll_and_an_acceleration():
+    """The thesis models' accelerometer: R^T (a - g), g = (0, 0, -9.81): level at rest (0, 0, 9.81); rolled
+    by phi at rest (0, 9.81 sin phi, 9.81 cos phi); level, accelerating by 2 m/s^2 along x: (2, 0, 9.81)."""
+    from mjdmc.plant.state import AgentStates
+    from mjdmc.sim.sensing import ModelSensors
+
+    phi = 0.3
+    euler = np.array([[0.0, 0.0, 0.0], [phi, 0.0, 0.0], [0.0, 0.0, 0.0]])
+    zeros = np.zeros((3, 3))
+    sensors = ModelSensors(period=0.05, gravity=9.81)
+    sensors.read(AgentStates(zeros, zeros, euler, zeros, zeros))
+    velocity = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 0.0], [0.1, 0.0, 0.0]])  # + 2 m/s^2 x 0.05 s
+    force = sensors.read(AgentStates(zeros, velocity, euler, zeros, zeros)).specific_force
+    np.testing.assert_allclose(force, [[0.0, 0.0, 9.81], [0.0, 9.81 * np.sin(phi), 9.81 * np.cos(phi)],
+                                       [2.0, 0.0, 9.81]], rtol=0, atol=1e-12)
+
+
+def test_the_saturated_rotor_commands_of_a_thesis_model_are_the_requested_forces_outside_0_f_max():
+    result = simulate(load_scenario("thesis/case2", ["plant=linear", "duration=5", *PACKAGE_READINGS]))
+    forces = result.trajectory["rotor_forces"]  # the thesis models fly what the mixer requests
+    f_max = result.simulation.scene.quad.max_rotor_force
+    outside = int(np.count_nonzero((forces < 0) | (forces > f_max)))
+    assert outside > 0 and result.metrics["saturated_rotor_commands"] == outside
