@@ -138,3 +138,16 @@ def test_start_jitter_is_seeded_and_validated(capsys):
     assert all(abs(dx) < 0.005 and abs(dy) < 0.005 and dz == 0 and dpsi == 0 for dx, dy, dz, dpsi in offsets)
     assert main(["run", str(THESIS / "case2.toml"), "--set", "start_jitter=-0.1", "--quiet"]) == 2
     assert "start_jitter: expected a number of metres >= 0, got -0.1" in capsys.readouterr().err
+
+
+def test_a_case_number_that_contradicts_the_method_is_named_in_one_line(tmp_path):
+    from mjdmc.errors import ConfigError
+
+    both = tmp_path / "both.toml"
+    both.write_text('name = "both"\n[avoidance]\ncase = 2\nmethod = "case3"\n')
+    with pytest.raises(ConfigError, match=r"^avoidance\.case: 2 contradicts avoidance\.method = 'case3' "
+                                          r"\(give one of them\)$"):
+        load_scenario(both)
+    agreeing = tmp_path / "agreeing.toml"
+    agreeing.write_text((THESIS / "case2.toml").read_text().replace("[avoidance]\n", "[avoidance]\ncase = 2\n"))
+    assert load_scenario(agreeing).avoidance.method == "case2"
