@@ -643,3 +643,16 @@ def test_the_saturated_rotor_commands_of_a_thesis_model_are_the_requested_forces
     f_max = result.simulation.scene.quad.max_rotor_force
     outside = int(np.count_nonzero((forces < 0) | (forces > f_max)))
     assert outside > 0 and result.metrics["saturated_rotor_commands"] == outside
+
+
+def test_ideal_messaging_reports_every_message_of_every_edge_with_a_channels_fields():
+    """With every message arriving at once, `messages` counts the graph's edges times the control steps as
+    sent and delivered, under the same fields a channel reports (`ChannelStats.summary`)."""
+    from mjdmc.control.multiagent.channel import ChannelStats
+
+    result = simulate(load_scenario("thesis/case2", ["plant=linear", "duration=1", *PACKAGE_READINGS]))
+    messages = result.metrics["messages"]
+    edges = 8 * len(result.trajectory["time"])  # the thesis' ring: four agents, two neighbours each
+    assert messages == {"sent": edges, "delivered": edges, "lost": 0, "out_of_range": 0, "silenced": 0,
+                        "age_mean_s": 0.0, "age_max_s": 0.0, "edge_steps_without_message": 0}
+    assert set(messages) == set(ChannelStats().summary())
