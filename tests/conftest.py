@@ -1,3 +1,7 @@
+import functools
+import gc
+import os
+
 import numpy as np
 import pytest
 
@@ -8,6 +12,16 @@ from mjdmc.plant.quad import load_quad_params
 from mjdmc.plant.scene import Obstacle, SceneConfig, build_scene
 from mjdmc.sim.plant import _PLANTS
 from mjdmc.sim.stepping import Simulation
+
+
+def pytest_sessionstart(session):
+    """Under mutmut (`MUTANT_UNDER_TEST` set), each mutant's tests run in a fork of the process that ran them
+    on the clean code, so every cached result it holds (the flights the test modules cache with
+    `functools.lru_cache`, the package's own caches) is the clean code's: cleared here, so that the tests
+    fly the mutant."""
+    if os.environ.get("MUTANT_UNDER_TEST"):
+        for cached in [o for o in gc.get_objects() if isinstance(o, functools._lru_cache_wrapper)]:
+            cached.cache_clear()
 
 
 def _defined_in_a_test(entry) -> bool:
