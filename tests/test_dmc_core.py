@@ -339,3 +339,12 @@ def test_predictions_started_from_integer_outputs_hold_fractional_values():
     pred.correct(one, np.array([[2.25, 1.0, 0.0, 0.0]]))
     pred.apply(one, np.array([[0.5, 0.0, 0.0, 0.0]]))
     np.testing.assert_allclose(pred.values[0, 0], [2.25, 2.75, 3.25, 3.75], rtol=0, atol=1e-15)
+
+
+@pytest.mark.parametrize("n_u", [0, 4])
+def test_a_control_horizon_outside_1_to_n_p_is_named_in_one_line(n_u):
+    from mjdmc.control.dmc.dynamic_matrix import dynamic_matrix
+
+    with pytest.raises(ConfigError, match=rf"^control\.control_horizon: expected 1 <= n_u <= n_p = 3, got {n_u}$"):
+        dynamic_matrix([0.1, 0.2, 0.3], n_u)
+    np.testing.assert_array_equal(dynamic_matrix([0.1, 0.2, 0.3], 2), [[0.1, 0.0], [0.2, 0.1], [0.3, 0.2]])
