@@ -84,12 +84,14 @@ mutate: $(STAMP)
 
 # the score per module from a seeded, stratified sample (tools/mutate_sample.py: 1500 mutants, at least 12
 # per module, seed 28, recorded in mutants/mutate_sample.json at the first run); resumable: run it again to
-# go on (MUTATE_LIMIT=K tests at most K more mutants in this run); docs/testing.md
+# go on (MUTATE_LIMIT=K tests at most K more mutants in this run, MUTATE_CHILDREN=2 two at once: only on
+# idle cores, or slowed mutants end as "timeout"); docs/testing.md
 MUTATE_LIMIT ?=
+MUTATE_CHILDREN ?= 1
 mutate-sample: $(STAMP)
 	$(BIN)/python -m pip install --quiet -e '.[test,mutate]'
 	test -d mutants || nice -n 15 $(BIN)/mutmut run --max-children 1 nomatch || true
-	nice -n 15 $(BIN)/python tools/mutate_sample.py run $(if $(MUTATE_LIMIT),--limit $(MUTATE_LIMIT))
+	nice -n 15 $(BIN)/python tools/mutate_sample.py run --children $(MUTATE_CHILDREN) $(if $(MUTATE_LIMIT),--limit $(MUTATE_LIMIT))
 	$(BIN)/python tools/mutate_sample.py report
 
 # a non-editable wheel in a fresh venv flies thesis/case2 from outside the checkout

@@ -567,6 +567,44 @@ def test_a_team_that_is_not_ours_keeps_its_commands_but_those_of_its_hovering_ag
     np.testing.assert_array_equal(command[1], hold[0])
 
 
+def test_the_others_are_stepped_with_the_hovering_agents_held_messages(feedback):
+    """A team with `step_agents`: from agent 2's hover fault on, the others are stepped with what every agent
+    sends, agent 2's message being its position, its yaw, (x, y, psi) and its position over the horizon
+    (written out here), the others' the team's own."""
+    from mjdmc.control.fallback import HoverFallback
+    from mjdmc.control.feedback.limits import ControlLimits
+    from mjdmc.faults import Fault
+    from mjdmc.plant.state import AgentStates
+
+    class Recording:
+        stepped = []
+
+        def broadcasts(self, time, states):  # a plan and an information state unlike the held ones
+            n = states.n_agents
+            return Broadcasts(position=states.position.copy(), yaw=np.full(n, 0.7), stamp=time,
+                              information=np.full((n, 3), 9.0), prediction=np.full((n, 3, 4), 8.0))
+
+        def step_agents(self, time, states, agents, sent):
+            self.stepped.append((list(agents), sent))
+            return np.ones((len(agents), 4))
+
+    z = np.zeros((3, 3))
+    position = np.array([[0.0, 0, 1], [2.0, 1, 3], [4.0, 0, 2]])
+    euler = np.array([[0.0, 0, 0.1], [0.0, 0, 0.2], [0.0, 0, 0.3]])
+    states = AgentStates(position=position, velocity=z, euler=euler, euler_rates=z.copy(), body_rates=z.copy())
+    team = Recording()
+    command = HoverFallback(team, (Fault(agent=2, time=1.0, kind="hover"),), feedback, ControlLimits(), 3).compute(
+        1.0, states)
+    assert np.all(command[[0, 2]] == 1.0)
+    (agents, sent), = team.stepped
+    assert agents == [0, 2] and sent is not None
+    np.testing.assert_array_equal(sent.position, position)
+    np.testing.assert_array_equal(sent.yaw, [0.7, 0.2, 0.7])
+    np.testing.assert_array_equal(sent.information, [[9, 9, 9], [2, 1, 0.2], [9, 9, 9]])
+    np.testing.assert_array_equal(sent.prediction[1], [[2.0] * 4, [1.0] * 4, [3.0] * 4])
+    assert np.all(sent.prediction[[0, 2]] == 8.0)
+
+
 def test_held_messages_stand_in_for_what_only_dmc_agents_send():
     from mjdmc.control.multiagent.outsiders import held_messages
 

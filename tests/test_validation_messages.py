@@ -90,3 +90,23 @@ def test_explicit_offsets_of_the_wrong_shape_are_one_line_naming_the_key():
     with pytest.raises(ConfigError) as err:
         config.slot_offsets(4)
     assert str(err.value) == "formation.offsets: expected 4 pairs [dx, dy], got shape (3, 2)"
+
+
+@pytest.mark.parametrize("air, ground, asked, message", [
+    (False, True, "physics.drag=true", "physics.drag: needs plant = \"mujoco\" or another plant with air, got "
+                                       "plant = 'probe_plant', which has none"),
+    (True, False, "physics.ground_effect=true", "physics.ground_effect: needs plant = \"mujoco\" or another plant "
+                                                "with air and a ground, got plant = 'probe_plant', which has none"),
+])
+def test_air_a_plant_cannot_fly_is_named_with_what_it_needs(air, ground, asked, message):
+    from mjdmc.run import load_scenario
+    from mjdmc.sim.plant import PlantCapabilities, plant_factory, register_plant
+
+    def mujoco_without_some_air(*args):  # defined here, so forgotten after the test (tests/conftest.py)
+        return plant_factory("mujoco")(*args)
+
+    register_plant("probe_plant", mujoco_without_some_air, capabilities=PlantCapabilities(
+        rotors=True, air=air, ground=ground, contacts=True, sensors="mujoco", wrapped_angles=True))
+    with pytest.raises(ConfigError) as err:
+        load_scenario("thesis/case2", ["plant=probe_plant", asked])
+    assert str(err.value) == message

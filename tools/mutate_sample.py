@@ -1,6 +1,6 @@
 """Mutation score of every mutated module from a seeded, stratified random sample of mutmut's mutants.
 
-    .venv/bin/python tools/mutate_sample.py run [--size 1500] [--seed 28] [--floor 12] [--chunk 100] [--limit K]
+    .venv/bin/python tools/mutate_sample.py run [--size 1500] [--seed 28] [--floor 12] [--chunk 100] [--limit K] [--children 1]
     .venv/bin/python tools/mutate_sample.py report
 
 `make mutate` generates every mutant of the modules in `[tool.mutmut]` (pyproject.toml) and tests them
@@ -9,7 +9,8 @@ two cores.  This tool estimates each module's score in less.  `run` draws the sa
 it in `mutants/mutate_sample.json` (its size, seed, floor, the commit, every module's number of mutants
 and the names drawn, in the order they are tested); later runs continue that recorded sample (a run with
 other `--size`, `--seed` or `--floor` is refused: delete the file to draw anew) and test, in chunks, the
-drawn mutants mutmut has not checked yet, at most `--limit` of them per run.  `mutants/` keeps mutmut's
+drawn mutants mutmut has not checked yet, at most `--limit` of them per run, `--children` at a time (each
+mutant's tests are one process; with more children than idle cores a slowed mutant may end as "timeout").  `mutants/` keeps mutmut's
 results, each saved as it comes, so a run that is stopped loses only the mutant under test (each chunk
 first runs the tests of its mutants on the clean code, most of the selection: chunks are large).
 
@@ -104,7 +105,7 @@ def recorded_sample(size: int, seed: int, floor: int, status: dict[str, str]) ->
     return record
 
 
-def run(size: int, seed: int, floor: int, chunk: int, limit: int | None) -> None:
+def run(size: int, seed: int, floor: int, chunk: int, limit: int | None, children: int = 1) -> None:
     status = all_mutants()
     record = recorded_sample(size, seed, floor, status)
     chosen = [m for m in record["names"] if status.get(m) == "not checked"]
@@ -114,7 +115,7 @@ def run(size: int, seed: int, floor: int, chunk: int, limit: int | None) -> None
         chosen = chosen[:limit]
     for start in range(0, len(chosen), chunk):
         names = chosen[start:start + chunk]
-        subprocess.run([*MUTMUT, "run", "--max-children", "1", *names], check=False,
+        subprocess.run([*MUTMUT, "run", "--max-children", str(children), *names], check=False,
                        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         print(f"tested {min(start + chunk, len(chosen))} / {len(chosen)}", flush=True)
 
@@ -172,14 +173,15 @@ def main() -> None:
     parser.add_argument("--floor", type=int, default=FLOOR, help="at least this many mutants of every module")
     parser.add_argument("--chunk", type=int, default=100, help="mutants per `mutmut run`")
     parser.add_argument("--limit", type=int, default=None, help="test at most this many more in this run")
+    parser.add_argument("--children", type=int, default=1, help="mutants tested at once (one process each)")
     args = parser.parse_args()
-    for key in ("size", "chunk"):
+    for key in ("size", "chunk", "children"):
         if getattr(args, key) < 1:
             raise SystemExit(f"mutate_sample: --{key}: expected a positive number, got {getattr(args, key)}")
     if args.floor < 0 or (args.limit is not None and args.limit < 0):
         raise SystemExit("mutate_sample: --floor and --limit: expected numbers >= 0")
     if args.command == "run":
-        run(args.size, args.seed, args.floor, args.chunk, args.limit)
+        run(args.size, args.seed, args.floor, args.chunk, args.limit, args.children)
     else:
         report()
 

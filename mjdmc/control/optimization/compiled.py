@@ -186,7 +186,7 @@ def _qp(Hinv, g, A, b, norms, x):
     """Goldfarb-Idnani for min 1/2 x'Hx + g'x s.t. A x >= b (the one-sided rows of `_one_sided`); H^-1
     given.  Writes the optimum to x; returns True, or False when the rows are infeasible or the method
     stalls."""
-    return _qp_warm(Hinv, g, A, b, norms, x, np.empty(g.shape[0], dtype=np.int64), 0) >= 0
+    return _qp_warm(Hinv, g, A, b, norms, x, np.empty(g.shape[0], dtype=np.int64), np.int64(0)) >= 0
 
 
 @njit(cache=True)
@@ -572,7 +572,7 @@ def _solve_one(H, c, lower, upper, C, lo, hi, mu, tol, max_newton, interior, ftb
     m = _one_sided(C, lo, hi, lower, upper, A, b, norms)
     A, b, norms = A[:m], b[:m], norms[:m]
     active = np.empty(n, dtype=np.int64)  # the last QP's active rows, the next QP's first guess
-    n_active = 0
+    n_active = np.int64(0)  # typed, not a literal: one specialization of _qp_warm
     inner_low = np.empty(n)
     inner_up = np.empty(n)
     for i in range(n):
@@ -595,10 +595,11 @@ def _solve_one(H, c, lower, upper, C, lo, hi, mu, tol, max_newton, interior, ftb
         for i in range(n):
             zero[i] = min(max(0.0, inner_low[i]), inner_up[i])
         if _satisfied(A, b, zero, feasibility):
-            x[:] = zero
+            for i in range(n):
+                x[i] = zero[i]
         else:
             guess = np.empty(n)
-            q = _qp_warm(Hinv, c, A, b, norms, guess, active, 0)
+            q = _qp_warm(Hinv, c, A, b, norms, guess, active, n_active)
             ok = q >= 0
             if ok:
                 n_active = q
@@ -606,7 +607,8 @@ def _solve_one(H, c, lower, upper, C, lo, hi, mu, tol, max_newton, interior, ftb
                     guess[i] = min(max(guess[i], inner_low[i]), inner_up[i])
                 ok = _satisfied(A, b, guess, feasibility)
             if ok:
-                x[:] = guess
+                for i in range(n):
+                    x[i] = guess[i]
             else:
                 start = x.copy()
                 s, converged = _lp(A, b, inner_low, inner_up, start, x)
@@ -659,7 +661,8 @@ def _solve_one(H, c, lower, upper, C, lo, hi, mu, tol, max_newton, interior, ftb
                     b_s[k] = b[k] - _dot(A, k, x, n)
                 q = _qp_warm(hinv, grad, A, b_s, norms, s_qp, active, n_active)
                 if q >= 0:
-                    step[:] = s_qp
+                    for i in range(n):
+                        step[i] = s_qp[i]
                     n_active = q
                 else:  # keep the feasible iterate, flag it
                     status = INEXACT if status == OPTIMAL else status
@@ -716,7 +719,8 @@ def _solve_batch(H, c, lower, upper, C, lo, hi, mu, tol, max_newton, interior, f
         counters[:] = 0
         relaxation[b] = _solve_one(H[b], c[b], lower[b], upper[b], C[b], lo[b], hi[b], mu, tol, max_newton,
                                    interior, ftb, armijo, feasibility, threshold, x, counters)
-        moves[b] = x
+        for i in range(n):
+            moves[b, i] = x[i]
         status[b], newton[b], qp_calls[b], failed[b] = counters[0], counters[1], counters[2], counters[3] != 0
         lp_failed = lp_failed or counters[0] == LP_FAILED
     return moves, status, newton, qp_calls, relaxation, failed, -1, lp_failed
