@@ -85,3 +85,20 @@ def test_the_messages_within_range_keep_their_own_plans(shared):
     assert near.sender.tolist() == [1, 0, 2]
     kept = near.prediction[near.plan_index(np.arange(len(near)))]
     np.testing.assert_array_equal(kept, plans[[1, 0, 2]])
+
+
+def test_the_messages_within_range_are_those_within_the_3d_distance_with_every_field_kept():
+    """`Inbox.within` against a loop over the messages: kept where the Euclidean distance in 3-D from the
+    message's sent position to its receiver is at most the range (a message inside the range in x-y but
+    above it is dropped), each kept message with its own sender, position, yaw, stamp and information."""
+    rng = np.random.default_rng(5)
+    receivers = np.array([[0.0, 0, 10], [20.0, 0, 10]])
+    position = np.array([[0.6, 0.6, 10.2], [0.3, 0, 11.5], [0, 0, 9.2], [20.9, 0, 10], [20, 0.5, 8.8], [3, 0, 10]])
+    receiver = np.array([0, 0, 0, 1, 1, 1])
+    inbox = Inbox(receiver=receiver, sender=np.array([1, 2, 3, 0, 2, 3]), position=position,
+                  yaw=rng.normal(size=6), stamp=rng.normal(size=6), information=rng.normal(size=(6, 3)))
+    near = inbox.within(receivers, sensing_range=1.0)
+    kept = [e for e in range(6) if np.sqrt(((position[e] - receivers[receiver[e]]) ** 2).sum()) <= 1.0]
+    assert kept == [0, 2, 3]  # message 1 is 0.3 m aside but 1.5 m above; message 4 is 1.3 m away
+    for field in ("receiver", "sender", "position", "yaw", "stamp", "information"):
+        np.testing.assert_array_equal(getattr(near, field), getattr(inbox, field)[kept], err_msg=field)

@@ -388,6 +388,30 @@ def test_silent_and_frozen_senders():
     assert channel.stats.silenced == 2 * 6  # two edges out of agent 2, six steps from t = 0.2 s
 
 
+def test_a_frozen_sender_keeps_every_field_of_its_last_message_and_the_others_send_their_own():
+    """Messages with a yaw, an information state and a plan that name their step k and sender j: from agent 3's
+    "frozen" fault at 0.2 s its messages are those of step 3 in every field, agent 1's and 2's those of step 9."""
+    def full(k):
+        j = np.arange(3.0)
+        return Broadcasts(position=np.column_stack([100 * j + k, j, j]), yaw=10 * j + k, stamp=k * 0.05,
+                          information=np.column_stack([1000 * j + k, j, j]),
+                          prediction=np.broadcast_to((10000 * j + k)[:, None, None], (3, 3, 4)).copy())
+
+    network = Network(np.array([[0, 1, 1], [1, 0, 1], [1, 1, 0]]))
+    channel = Channel(network, CommunicationConfig(), 0.05, seed=0, faults=(Fault(3, 0.2, "frozen"),))
+    for k in range(10):
+        channel.transmit(full(k))
+    inbox = channel.deliver(np.array([0]))
+    assert inbox.sender.tolist() == [1, 2]
+    step = np.array([9, 3])  # the step each sender's delivered message is from
+    np.testing.assert_array_equal(inbox.stamp, step * 0.05)
+    np.testing.assert_array_equal(inbox.position[:, 0], 100 * inbox.sender + step)
+    np.testing.assert_array_equal(inbox.yaw, 10 * inbox.sender + step)
+    np.testing.assert_array_equal(inbox.information[:, 0], 1000 * inbox.sender + step)
+    plans = inbox.prediction[inbox.plan_index(np.arange(len(inbox)))]
+    np.testing.assert_array_equal(plans[:, 0, 0], 10000 * inbox.sender + step)
+
+
 # -- faults ---------------------------------------------------------------------------------------------------------
 
 def test_motor_out_makes_the_agent_fall_and_mujoco_records_its_ground_contact(hover_file):
