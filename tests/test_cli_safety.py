@@ -541,6 +541,27 @@ def test_two_commits_to_one_folder_take_turns(tmp_path, monkeypatch):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["o"]  # no aside, stage or lock left
 
 
+def test_a_commit_that_waits_too_long_for_the_lock_names_its_key_and_leaves_the_earlier_folder(tmp_path, monkeypatch):
+    """Another holder of the folder's lock for longer than LOCK_WAIT: the commit is one line naming the
+    stage's own key (here a report's), the earlier folder stays as it was and the stage can be discarded."""
+    import mjdmc.apps.output as output
+
+    out = tmp_path / "o"
+    output.StagedFolder(out, key="--report").commit()
+    (out / "earlier").write_text("kept")
+    stage = output.StagedFolder(out, key="--report")
+    monkeypatch.setattr(output, "LOCK_WAIT", 0.2)
+    lock = tmp_path / ".o.lock"
+    with output.FolderLock(out):  # another commit's lock (flock: per open file, so this process waits too)
+        with pytest.raises(MjdmcError) as err:
+            stage.commit()
+    assert str(err.value) == (f"--report {out}: another process has been putting its output in place for over "
+                              f"0.2 s (it holds {lock}); try again once it is done")
+    assert (out / "earlier").read_text() == "kept" and not lock.exists()
+    stage.discard()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["o"]
+
+
 @pytest.mark.parametrize("mask", [0o077, 0o002], ids=["077", "002"])
 def test_outputs_follow_the_umask(user, mask):
     """New folders and files get the umask's modes: an empty private folder given as --out is replaced by a

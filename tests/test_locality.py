@@ -28,6 +28,10 @@ def test_network_delivers_only_in_neighbour_messages():
     one = net.deliver(np.array([3]), sent)  # agent 4 alone: the same messages
     assert one.sender.tolist() == [2] and one.receiver.tolist() == [0]
     np.testing.assert_allclose(one.position[0], THESIS_STARTS[2][:3])
+    some = net.deliver(np.array([2, 0]), sent)  # agents 3 and 1, in that order: agent 3's messages only
+    assert some.receiver.tolist() == [0, 0] and some.sender.tolist() == [0, 1]
+    none = net.deliver(np.array([], dtype=int), sent)  # no receivers (every other agent flown otherwise)
+    assert len(none) == 0 and none.position.shape == (0, 3)
 
 
 @pytest.mark.parametrize("engine", ["batched", "per_agent"])

@@ -205,6 +205,20 @@ def test_a_plant_registered_with_a_factory_that_cannot_be_called_is_one_line_nam
     assert str(err.value) == "plant 'no_factory': factory: expected a callable, got 5"
 
 
+def test_a_plant_name_registered_already_is_refused_unless_replaced():
+    from mjdmc.sim.plant import PlantCapabilities, plant_factory, register_plant
+
+    def mujoco_again(*args):  # defined here, so forgotten after the test (tests/conftest.py)
+        return plant_factory("mujoco")(*args)
+
+    with pytest.raises(ConfigError) as err:
+        register_plant("mujoco", mujoco_again, capabilities=PlantCapabilities())
+    assert str(err.value) == "plant 'mujoco' is registered already (pass replace=True)"
+    assert plant_factory("mujoco") is not mujoco_again
+    register_plant("mujoco", mujoco_again, capabilities=PlantCapabilities(), replace=True)
+    assert plant_factory("mujoco") is mujoco_again
+
+
 def test_an_unknown_thesis_model_is_named_in_one_line():
     from mjdmc.plant.thesis_models import thesis_model
 

@@ -91,7 +91,7 @@ def test_the_feedback_is_minus_table_6_1s_gains_times_each_axis_state():
     """u_f = -K s per axis, against the designed gains and the states written out: at yaw 0 the world tilt is
     the body tilt, so s_x = (x, vx, theta, theta_dot), s_y = (y, vy, phi, phi_dot), s_z = (z, vz),
     s_psi = (psi, psi_dot) (yaw 0, yaw rate r: the world tilt rates gain the r-terms of `world_tilt`)."""
-    from mjdmc.control.feedback.state_feedback import StateFeedback
+    from mjdmc.control.feedback.state_feedback import StateFeedback, axis_states
     from mjdmc.plant.state import AgentStates
 
     rng = np.random.default_rng(3)
@@ -112,6 +112,14 @@ def test_the_feedback_is_minus_table_6_1s_gains_times_each_axis_state():
         -(K["psi"] @ np.array([np.zeros(n), yaw_rate])),
     ])
     np.testing.assert_allclose(u, by_hand, rtol=0, atol=1e-12)
+    s = axis_states(states)  # the states the tilt rows' free responses read, the same by hand
+    assert list(s) == ["x", "y", "z", "psi"]
+    np.testing.assert_allclose(s["x"], np.column_stack([position[:, 0], velocity[:, 0], theta,
+                                                        theta_dot + yaw_rate * phi]), rtol=0, atol=1e-15)
+    np.testing.assert_allclose(s["y"], np.column_stack([position[:, 1], velocity[:, 1], phi,
+                                                        phi_dot - yaw_rate * theta]), rtol=0, atol=1e-15)
+    np.testing.assert_array_equal(s["z"], np.column_stack([position[:, 2], velocity[:, 2]]))
+    np.testing.assert_array_equal(s["psi"], np.column_stack([np.zeros(n), yaw_rate]))
 
 
 def test_the_control_limits_clip_each_axis_to_its_own_symmetric_bound():
