@@ -718,3 +718,22 @@ def test_ideal_messaging_reports_every_message_of_every_edge_with_a_channels_fie
     assert messages == {"sent": edges, "delivered": edges, "lost": 0, "out_of_range": 0, "silenced": 0,
                         "age_mean_s": 0.0, "age_max_s": 0.0, "edge_steps_without_message": 0}
     assert set(messages) == set(ChannelStats().summary())
+
+
+def test_the_estimation_error_is_the_rms_and_max_of_the_error_norms_with_angles_wrapped_by_hand():
+    """Two steps of one agent: position errors of norm 3 and 0, velocity 0 and 4, attitude an estimate of
+    pi - 0.1 against -pi + 0.1 (0.2 rad apart across +-pi) and 0; the keys of docs/metrics.md."""
+    from mjdmc.realism import estimation_error
+
+    z = np.zeros((2, 1, 3))
+    trajectory = {"position": z, "velocity": z, "euler": np.array([[[0, 0, -np.pi + 0.1]], [[0, 0, 0.0]]]),
+                  "estimated_position": np.array([[[0, 3.0, 0]], [[0, 0, 0]]]),
+                  "estimated_velocity": np.array([[[0, 0, 0.0]], [[0, 0, 4.0]]]),
+                  "estimated_euler": np.array([[[0, 0, np.pi - 0.1]], [[0, 0, 0.0]]])}
+    error = estimation_error(trajectory)
+    assert list(error) == ["position_rms_m", "position_max_m", "velocity_rms_mps", "velocity_max_mps",
+                           "attitude_rms_rad", "attitude_max_rad"]
+    expected = [np.sqrt(9 / 2), 3.0, np.sqrt(16 / 2), 4.0, np.sqrt(0.04 / 2), 0.2]
+    np.testing.assert_allclose(list(error.values()), expected, rtol=1e-12)
+    exact = estimation_error({"position": z, "velocity": z, "euler": z})  # the controller read the state
+    assert exact == dict.fromkeys(error, 0.0)
