@@ -131,3 +131,30 @@ def test_an_override_of_a_controller_that_returns_integers_keeps_its_fractions()
     np.testing.assert_array_equal(applied[0][1], [0.25, -0.5, 1.75, 0.1])
     np.testing.assert_array_equal(record.inputs[1], [0.25, -0.5, 1.75, 0.1])
     assert not answer.any()
+
+
+def test_with_sensing_the_controller_reads_the_estimate_at_each_steps_time_and_the_log_the_true_state(make_sim):
+    """`fly(..., sensing=...)`: a source that reports every agent 1 m higher than it is, and records when it
+    was asked; the controller sees the reported altitudes at the control instants, the trajectory and
+    `on_step` the plant's own."""
+    from dataclasses import replace
+
+    sim = make_sim([(0.0, 0.0, 0.0, 0.0)])
+    asked, seen_z, logged_z = [], [], []
+
+    class OneMetreHigh:
+        def estimate(self, time, states):
+            asked.append(time)
+            return replace(states, position=states.position + [0.0, 0.0, 1.0])
+
+    class Still:
+        def compute(self, time, states):
+            seen_z.append(float(states.position[0, 2]))
+            return np.zeros((1, 4))
+
+    traj = fly(sim, Still(), 0.2, on_step=lambda t, s, u: logged_z.append(float(s.position[0, 2])),
+               sensing=OneMetreHigh()).arrays()
+    np.testing.assert_allclose(asked, traj["time"], rtol=0, atol=1e-12)
+    assert len(asked) == 4 and asked[0] == 0.0
+    np.testing.assert_allclose(seen_z, traj["position"][:, 0, 2] + 1.0, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(logged_z, traj["position"][:, 0, 2], rtol=0, atol=1e-12)

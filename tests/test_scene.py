@@ -110,3 +110,16 @@ def test_importing_loading_and_building_leave_the_environment_alone(mujoco_gl):
                           timeout=300)
     assert done.returncode == 0 and done.stderr == "", done.stderr
     assert json.loads(done.stdout) == {"unchanged": True, "gl_context": True}
+
+
+@pytest.mark.parametrize("obstacle, message", [
+    (Obstacle((0.0, np.nan, 3.0), 1.0), "obstacles.2.center: expected finite numbers [m], got [0.0, nan, 3.0]"),
+    (Obstacle((0.0, 9.0, 3.0), 1.0, velocity=(np.inf, 0.0, 0.0)),
+     "obstacles.2.velocity: expected finite numbers [m/s], got [inf, 0.0, 0.0]"),
+    (Obstacle((0.0, 9.0, 3.0), -1.0), "obstacles.2.radius: expected a positive number, got -1.0"),
+])
+def test_a_scene_built_in_python_names_the_obstacle_and_field_it_refuses(obstacle, message):
+    """A scenario file refuses these first; a scene built in Python says the same in its own words."""
+    with pytest.raises(ConfigError) as err:
+        build_scene(SceneConfig(starts=((0.0, 0.0, 0.0, 0.0),), obstacles=(Obstacle((9.0, 0.0, 3.0), 1.0), obstacle)))
+    assert str(err.value) == message

@@ -192,7 +192,8 @@ def _validate(config: SceneConfig, quad: QuadParams) -> tuple[np.ndarray, np.nda
         if not np.isfinite(r) or r <= 0:
             raise ConfigError(f"obstacles.{k + 1}.radius: expected a positive number, got {r}")
     if not np.all(np.isfinite(centers)):
-        raise ConfigError("obstacles.center: expected finite numbers")
+        k = int(np.flatnonzero(~np.isfinite(centers).all(axis=1))[0])
+        raise ConfigError(f"obstacles.{k + 1}.center: expected finite numbers [m], got {centers[k].tolist()}")
     if len(radii):
         gap = np.linalg.norm(starts[:, None, :3] - centers[None], axis=-1) - radii - quad.radius
         if np.any(gap < 0):
