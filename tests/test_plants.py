@@ -224,3 +224,12 @@ def test_an_unknown_thesis_model_is_named_in_one_line():
 
     with pytest.raises(ConfigError, match=r"^plant: expected one of \('linear', 'nonlinear'\), got 'mujoco2'$"):
         thesis_model("mujoco2", 2.0, 9.81, 0.002)
+
+
+def test_a_plants_capabilities_read_as_what_is_true():
+    from mjdmc.sim.plant import PlantCapabilities
+
+    assert PlantCapabilities(rotors=True, air=True, ground=True, contacts=True, sensors="mujoco",
+                             wrapped_angles=True).summary() == \
+        "rotors, air, ground, contacts, sensors: mujoco, angles wrapped"
+    assert PlantCapabilities(thesis_model=True).summary() == "thesis model, sensors: state, angles unwrapped"

@@ -462,8 +462,8 @@ def test_the_drift_moves_an_agents_own_rows_by_where_it_keeps_landing_off_its_pl
 def test_the_stamped_history_holds_the_last_periods_values_and_pairs_late_messages_by_hand():
     """A ring of 3 periods of 0.1 s for 2 agents: after periods 4, 5, 6 are recorded (agent 1 missing 5), at
     period 6 messages 1 and 2 periods old meet the value kept for their stamp; a message of now, one 3
-    periods old (out of the ring) and one whose period agent 1 did not record are not late.  With 0 periods
-    nothing is kept and no message is late."""
+    periods old (out of the ring, also while its value is still in its slot) and one whose period agent 1
+    did not record are not late.  With 0 periods nothing is kept and no message is late."""
     from mjdmc.control.avoidance.stamped import StampedHistory
 
     history = StampedHistory(2, 3, 0.1, (1,))
@@ -475,6 +475,9 @@ def test_the_stamped_history_holds_the_last_periods_values_and_pairs_late_messag
     late, slot, age = history.held(agent, stamps, 0.6, 6)
     assert late.tolist() == [1, 2, 5] and age.tolist() == [1, 2, 2]
     assert history.values[slot, agent[late], 0].tolist() == [50.0, 40.0, 41.0]
+    stale = StampedHistory(1, 3, 0.1, (1,))  # period 3 still in its slot at period 6 (6 not recorded yet)
+    stale.record(3, np.array([0]), np.array([[30.0]]))
+    assert [len(part) for part in stale.held(np.array([0]), np.array([0.3]), 0.6, 6)] == [0, 0, 0]
     empty = StampedHistory(2, 0, 0.1, (1,))
     empty.record(6, np.array([0, 1]), np.array([[60.0], [61.0]]))
     for part in empty.held(agent, stamps, 0.6, 6):
