@@ -56,12 +56,16 @@ def test_ackermann_places_arbitrary_distinct_and_complex_poles():
 
 def test_ackermann_rejects_bad_input():
     A = np.diag([1.0, 2.0])
-    with pytest.raises(ConfigError, match="not controllable"):
-        ackermann(A, np.array([1.0, 0.0]), [-1, -2])
-    with pytest.raises(ConfigError, match="expected 2 poles"):
-        ackermann(A, np.array([1.0, 1.0]), [-1])
-    with pytest.raises(ConfigError, match="conjugate"):
-        ackermann(A, np.array([1.0, 1.0]), [-1 + 1j, -2])
+    for B, poles, message in (
+            (np.array([1.0, 0.0]), [-1, -2], "ackermann: the axis model is not controllable"),
+            (np.array([1.0, 1.0]), [-1], "poles: expected 2 poles for this axis, got 1"),
+            (np.array([1.0, 1.0]), [-1 + 1j, -2], "poles: complex poles must come in conjugate pairs, got "
+                                                  "[(-1+1j), (-2+0j)]"),
+            (np.array([1.0, 1.0, 1.0]), [-1, -2], "ackermann: A must be square and B match it, got A (2, 2), "
+                                                  "B (3, 1)")):
+        with pytest.raises(ConfigError) as err:
+            ackermann(A, B, poles)
+        assert str(err.value) == message
 
 
 def test_zoh_discretisation_of_a_double_integrator():

@@ -109,3 +109,35 @@ def test_where_rows_conflict_the_tilt_bound_gives_least():
     m = simulate(_sprint(["control.tilt_limit=0.2", "avoidance.method=ahead", "duration=4"])).metrics
     assert m["softened_problems"] >= 70  # softened at (nearly) every step
     assert m["max_abs_pitch_rad"] <= 0.2 + 0.005
+
+
+def test_coupled_rows_from_a_rule_that_declares_none_load_the_compiled_assembly_when_they_come():
+    """A rule that says `couples_axes = False` yet returns rows that weigh x and y, its per-axis problems on
+    the NumPy route (`control.solver = "proxqp"`): the compiled coupled assembly is loaded at the first
+    coupled rows, and the flight is bit for bit the one of the same rule declaring them."""
+    from mjdmc.control.avoidance import register_avoidance_rule
+    from mjdmc.control.avoidance.rules import OutputRows
+
+    class Ahead:
+        wants_predictions = False
+        couples_axes = True
+
+        def __init__(self, config, context):
+            pass
+
+        def rows(self, knowledge):
+            one = np.ones(knowledge.size, dtype=int)
+            return OutputRows(np.arange(knowledge.size), np.tile([1.0, 0.5, 0.0], (knowledge.size, 1)), one, one,
+                              knowledge.position[:, 0] + 0.5 * knowledge.position[:, 1] - 1.0,
+                              knowledge.position[:, 0] + 0.5 * knowledge.position[:, 1] + 0.2)
+
+    class AheadUndeclared(Ahead):
+        couples_axes = False
+
+    flights = {}
+    for name, rule in (("ahead_declared", Ahead), ("ahead_undeclared", AheadUndeclared)):
+        register_avoidance_rule(name, rule, replace=True)
+        flights[name] = simulate(_sprint([f"avoidance.method={name}", "control.solver=proxqp", "duration=1"]))
+    declared, undeclared = flights["ahead_declared"], flights["ahead_undeclared"]
+    assert declared.metrics["last_constraint_active_s"] is not None
+    np.testing.assert_array_equal(undeclared.trajectory["position"], declared.trajectory["position"])
