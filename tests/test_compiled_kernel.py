@@ -136,6 +136,17 @@ def _infeasible_rows(rng, n, m):
     return C, low, high
 
 
+def test_the_relaxation_lp_prints_nothing(capfd):
+    """HiGHS writes its banner and its solve logs to file descriptor 1 unless silenced: a run's output must
+    not carry them."""
+    C, low, high = _infeasible_rows(np.random.default_rng(2), 3, 10)
+    capfd.readouterr()
+    lp = RelaxationLp()
+    for _ in range(2):
+        lp.solve(C, low, high, -np.ones(3), np.ones(3))
+    assert capfd.readouterr() == ("", "")
+
+
 def test_the_relaxation_lp_finds_highs_optimum():
     rng = np.random.default_rng(8)
     positive = 0

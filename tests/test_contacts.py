@@ -33,8 +33,8 @@ def test_hovering_apart_and_standing_on_the_ground_are_not_collisions(make_sim, 
 
 def test_a_contact_counts_alike_whichever_of_its_geoms_mujoco_lists_first():
     """MuJoCo lists a sphere obstacle's contacts with the obstacle first (the lower geom type), the
-    monitor must not depend on it: quads 1 and 2 pressed into a sphere and into each other give the
-    same counts with every contact's two geoms swapped."""
+    monitor must not depend on it: quads 1 and 2 pressed into a sphere and into each other for two physics
+    steps give the same counts with every contact's two geoms swapped."""
     import mujoco
 
     from mjdmc.plant.scene import Obstacle, SceneConfig, build_scene
@@ -53,7 +53,8 @@ def test_a_contact_counts_alike_whichever_of_its_geoms_mujoco_lists_first():
             geom[:] = geom[:, ::-1].copy()
         monitor = ContactMonitor(scene)
         monitor.update()
+        monitor.update()  # a second physics step with the same contacts
         c = monitor.counts
         counts.append((c.quad_steps, c.quad_pairs, c.obstacle_steps, c.obstacle_pairs))
     assert (-1, 0) in firsts  # as MuJoCo lists them, the obstacle comes first
-    assert counts[0] == counts[1] == (1, {(1, 2)}, 1, {(1, 1), (2, 1)})
+    assert counts[0] == counts[1] == (2, {(1, 2)}, 2, {(1, 1), (2, 1)})  # steps with contacts, pairs

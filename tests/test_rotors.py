@@ -131,3 +131,19 @@ def test_the_physics_steps_compute_no_sensors_and_the_sensors_still_read_the_sta
     # climbing under 22 N of thrust on 2 kg: the specific force is the thrust over the mass, along body z
     np.testing.assert_allclose(true.specific_force[:, 2], 22.0 / scene.quad.mass, rtol=1e-6)
     assert scene.model.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_SENSOR  # left off for the next steps
+
+
+@pytest.mark.parametrize("gear", ["1 0 1 0 0 -0.016", "0 1 1 0 0 -0.016", "0 0 1 0.1 0 -0.016",
+                                  "0 0 1 0 0.1 -0.016"])
+def test_a_rotor_gear_with_any_force_or_torque_off_its_axis_is_refused(tmp_path, gear):
+    """Only (0, 0, g, 0, 0, c) is a rotor on the site's z axis: a force along x or y, or a torque about x or y,
+    in any one component of the gear is refused in one line naming it."""
+    text = Path(DEFAULT_QUAD_XML).read_text()
+    original = '<motor name="rotor3" class="rotor" site="rotor3" gear="0 0 1 0 0 -0.016"/>'
+    assert original in text
+    robot = tmp_path / "off_axis_rotor.xml"
+    robot.write_text(text.replace(original, f'<motor name="rotor3" class="rotor" site="rotor3" gear="{gear}"/>'))
+    with pytest.raises(ConfigError) as err:
+        build_scene(SceneConfig(starts=STARTS[:1], quad_xml=robot))
+    values = [float(v) for v in gear.split()]
+    assert str(err.value) == f"quad model: rotor 'rotor3': expected gear (0, 0, g, 0, 0, c), got {values}"
