@@ -158,3 +158,29 @@ def test_with_sensing_the_controller_reads_the_estimate_at_each_steps_time_and_t
     assert len(asked) == 4 and asked[0] == 0.0
     np.testing.assert_allclose(seen_z, traj["position"][:, 0, 2] + 1.0, rtol=0, atol=1e-12)
     np.testing.assert_allclose(logged_z, traj["position"][:, 0, 2], rtol=0, atol=1e-12)
+
+
+def test_an_override_with_rotor_forces_holds_them_on_the_plant_with_its_count_of_commands_out_of_range():
+    """A caller's rotor forces for agent 2 replace the mixer's in what the plant is given, with the caller's
+    out-of-range commands counted in place of the mixer's saturated ones for that agent."""
+    from types import SimpleNamespace
+
+    from mjdmc.sim.loop import Override, control_step
+
+    class Hover:
+        def compute(self, time, states):
+            return np.zeros((2, 4))
+
+    mixed = np.full((2, 4), 4.9)
+    held = []
+    saturated = np.array([[True, False, False, False], [True, True, True, False]])  # the mixer's: 1 and 3
+    sim = SimpleNamespace(time=0.0, apply=lambda u, seen: SimpleNamespace(forces=mixed, saturated=saturated),
+                          apply_rotor_forces=lambda forces, extra: held.append((forces.copy(), extra)))
+    mine = np.array([[1.0, 2.0, 3.0, 30.0]])
+    override = Override(agents=np.array([1]), inputs=np.zeros((1, 4)), rotor_forces=mine, out_of_range=1)
+    record = control_step(sim, Hover(), None, None, override)
+    (forces, extra), = held
+    np.testing.assert_array_equal(forces, [[4.9] * 4, [1.0, 2.0, 3.0, 30.0]])
+    assert extra == 1 - 3  # the caller's one command out of range in place of the mixer's three of agent 2
+    np.testing.assert_array_equal(record.rotor_forces, forces)
+    assert np.all(mixed == 4.9)  # the mixer's array is left alone

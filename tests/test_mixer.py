@@ -121,6 +121,23 @@ def test_commanded_euler_accelerations_are_what_mujoco_does_with_the_coriolis_te
         assert np.abs(measured - commanded).max() > 0.05
 
 
+def test_the_actuation_compensates_the_coriolis_terms_unless_told_not_to(quad):
+    """By default the body wrench carries (3.17)'s W_dot eta_dot and nu x I nu (the test above shows MuJoCo
+    needs them): on a tilted, spinning quad it is the explicit `coriolis=True` one, and the torques differ
+    without the terms by nu x I nu + I W_dot eta_dot."""
+    from mjdmc.plant.actuation import euler_to_body_dot
+
+    states = _states(euler=[0.2, -0.3, 0.4], rates=[0.8, -1.1, 0.6])
+    u = np.array([[1.0, -2.0, 0.5, 0.3]])
+    default = Actuation(quad).body_wrench(u, states)
+    np.testing.assert_array_equal(default, Actuation(quad, coriolis=True).body_wrench(u, states))
+    plain = Actuation(quad, coriolis=False).body_wrench(u, states)
+    nu, inertia = states.body_rates[0], quad.inertia
+    terms = inertia @ euler_to_body_dot(states.euler, states.euler_rates)[0] + np.cross(nu, inertia @ nu)
+    np.testing.assert_allclose(default[0, 1:] - plain[0, 1:], terms, rtol=1e-12, atol=1e-12)
+    assert np.abs(terms).max() > 0.01
+
+
 def test_level_attitude_with_a_pure_yaw_rate_needs_no_compensation(quad):
     level = _states(rates=np.array([[0.0, 0.0, 1.0]]))
     np.testing.assert_allclose(Actuation(quad).body_wrench(np.zeros((1, 4)), level)[0, 1:], 0.0, atol=1e-12)

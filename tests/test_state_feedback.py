@@ -133,3 +133,16 @@ def test_the_control_limits_clip_each_axis_to_its_own_symmetric_bound():
     inputs = np.array([[-100.0, 100.0, -100.0, 100.0], [100.0, -100.0, 100.0, -100.0], [1.0, -2.0, 4.5, -2.5]])
     np.testing.assert_array_equal(limits.clip(inputs), [[-3.0, 3.0, -5.0, 3.0], [3.0, -3.0, 5.0, -3.0],
                                                         [1.0, -2.0, 4.5, -2.5]])
+
+
+def test_the_axis_models_take_any_positive_mass_and_name_a_bad_one():
+    """(3.19)-(3.22) for a 0.5 kg quad: z'' = u_z / m, the tilt axes' g coupling and the yaw's unit gain; a mass
+    that is not positive is one line."""
+    light = axis_models(0.5, 9.81, "thesis")
+    np.testing.assert_array_equal(light["z"].B, [[0.0], [2.0]])
+    assert light["x"].A[1, 2] == -9.81 and light["y"].A[1, 2] == 9.81
+    np.testing.assert_array_equal(light["psi"].B, [[0.0], [1.0]])
+    for mass in (0.0, -2.0, float("nan")):
+        with pytest.raises(ConfigError) as err:
+            axis_models(mass, 9.81)
+        assert str(err.value) == f"mass: expected a positive number, got {mass}"
