@@ -640,3 +640,85 @@ def test_the_umask_is_read_without_setting_it(monkeypatch):
 
     monkeypatch.setattr(output.os, "umask", refuse)
     assert output.umask() == mask
+
+
+def test_an_empty_output_folder_is_one_line_naming_its_key(user, no_simulation, capsys):
+    """The command line refuses an empty path first; a caller of the output API (a campaign's or a report's
+    folder given as "") gets the folder check's own line."""
+    assert fails_cleanly([CASE2, "--out", "", "--quiet"], user, capsys, "--out") == \
+        "mjdmc: error: argument --out: expected a path, got '' (see mjdmc run --help)\n"
+    with pytest.raises(ConfigError) as err:
+        check_output_folder("", key="--report")
+    assert str(err.value) == "--report: expected a folder, got ''"
+
+
+def test_the_umask_without_proc_is_read_by_setting_it_back_at_once(monkeypatch):
+    """Where /proc cannot be read, `umask()` sets a umask, reads the one it replaced and puts it back."""
+    import builtins
+
+    from mjdmc.apps import output
+
+    real_open = builtins.open
+
+    def no_proc(file, *args, **kwargs):
+        if str(file).startswith("/proc/"):
+            raise OSError("no /proc here")
+        return real_open(file, *args, **kwargs)
+
+    previous = os.umask(0o027)
+    try:
+        monkeypatch.setattr(builtins, "open", no_proc)
+        assert output.umask() == 0o027
+        assert os.umask(0o027) == 0o027  # and it is still the process' umask
+    finally:
+        os.umask(previous)
+
+
+def test_the_folder_lock_is_a_new_file_of_the_umasks_mode(tmp_path):
+    from mjdmc.apps.output import FolderLock
+
+    previous = os.umask(0o022)
+    try:
+        with FolderLock(tmp_path / "o") as lock:
+            assert stat.S_IMODE(lock.file.stat().st_mode) == 0o644  # a file's 0666 less the umask, no x bits
+    finally:
+        os.umask(previous)
+    assert not (tmp_path / ".o.lock").exists()
+
+
+def test_a_staged_file_whose_folder_cannot_be_created_names_the_file_it_was_for(tmp_path):
+    from mjdmc.apps.output import StagedFile
+
+    (tmp_path / "a_file").write_text("")
+    target = tmp_path / "a_file" / "sub" / "v.mp4"
+    with pytest.raises(ConfigError) as err:
+        StagedFile(target, "--video", suffix=".mp4")
+    assert str(err.value) == (f"--video {target}: cannot create {tmp_path / 'a_file' / 'sub'} "
+                              f"(Not a directory)")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a_file"]
+
+
+def test_a_commit_whose_rename_fails_puts_the_earlier_folder_back_and_says_only_why(tmp_path, monkeypatch):
+    """The stage cannot be renamed into place: the earlier folder, moved aside first, is put back, and the
+    one-line message names the key and the reason only (nothing was left aside)."""
+    from mjdmc.apps.output import StagedFolder
+
+    out = tmp_path / "o"
+    StagedFolder(out).commit()
+    (out / "earlier").write_text("kept")
+    stage = StagedFolder(out, key="--report")
+    real = Path.rename
+
+    def refuse_the_stage(self, target):
+        if self == stage.tmp:
+            raise OSError(28, "No space left on device")
+        return real(self, target)
+
+    monkeypatch.setattr(Path, "rename", refuse_the_stage)
+    with pytest.raises(MjdmcError) as err:
+        stage.commit()
+    assert str(err.value) == f"--report {out}: could not be put in place (No space left on device)"
+    assert (out / "earlier").read_text() == "kept"
+    monkeypatch.setattr(Path, "rename", real)
+    stage.discard()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["o"]

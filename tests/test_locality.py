@@ -106,3 +106,22 @@ def test_the_messages_within_range_are_those_within_the_3d_distance_with_every_f
     assert kept == [0, 2, 3]  # message 1 is 0.3 m aside but 1.5 m above; message 4 is 1.3 m away
     for field in ("receiver", "sender", "position", "yaw", "stamp", "information"):
         np.testing.assert_array_equal(getattr(near, field), getattr(inbox, field)[kept], err_msg=field)
+
+
+def test_stepping_every_agent_alone_without_their_messages_is_the_teams_step():
+    """`step_agents` of every agent with `sent` left out broadcasts what `compute` does (the stamp included:
+    the separating rule reads each message's age from it): the same commands over a second of Case 2."""
+    from mjdmc.run import load_scenario
+    from tests.package_readings import PACKAGE_READINGS
+
+    scenario = load_scenario("thesis/case2", ["avoidance.method=separating", *PACKAGE_READINGS])
+    teams = [build_team(np.array(scenario.starts), np.array(scenario.adjacency), scenario.formation,
+                        scenario.control, load_quad_params(), scenario.avoidance) for _ in range(2)]
+    rng = np.random.default_rng(4)
+    position = np.array([s[:3] for s in scenario.starts]) + [0.0, 0.0, 3.0]
+    for k in range(20):
+        position = position + rng.normal(scale=0.05, size=position.shape)
+        z = np.zeros_like(position)
+        states = AgentStates(position=position, velocity=z, euler=z.copy(), euler_rates=z.copy(), body_rates=z.copy())
+        t = 0.05 * k
+        np.testing.assert_array_equal(teams[1].step_agents(t, states, np.arange(4)), teams[0].compute(t, states))

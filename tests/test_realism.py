@@ -181,6 +181,7 @@ def test_an_ideal_channel_delivers_what_the_network_delivers():
 @pytest.mark.parametrize("overrides", [
     [*NOISE, "sensing.estimator=kalman"],
     ["communication.delay=0.1", "communication.loss=0.3", "communication.burst=2"],
+    ["avoidance.method=separating", *PACKAGE_READINGS, "communication.delay=0.1"],  # late messages meet their stamps' plans
     ["physics.wind=[2.0, 1.0, 0.0]", "physics.gust=0.5", "physics.drag=true", "physics.ground_effect=true",
      "physics.downwash=true"],
     ['faults=[{agent = 1, time = 0.5, kind = "hover"}, {agent = 2, time = 0.3, kind = "silent"}, '
@@ -589,6 +590,7 @@ def test_a_team_that_is_not_ours_keeps_its_commands_but_those_of_its_hovering_ag
     np.testing.assert_array_equal(command[[0, 2]], Constant().compute(1.0, states)[[0, 2]])
     hold = PositionHold(feedback, np.array([[2.0, 1, 3, 0]]), limits).compute(1.0, states.take(np.array([1])))
     np.testing.assert_array_equal(command[1], hold[0])
+    assert fallback.telemetry().desired is None  # the team reports no desired positions, nor does the fallback
 
 
 def test_the_others_are_stepped_with_the_hovering_agents_held_messages(feedback):

@@ -147,3 +147,29 @@ def test_a_rotor_gear_with_any_force_or_torque_off_its_axis_is_refused(tmp_path,
         build_scene(SceneConfig(starts=STARTS[:1], quad_xml=robot))
     values = [float(v) for v in gear.split()]
     assert str(err.value) == f"quad model: rotor 'rotor3': expected gear (0, 0, g, 0, 0, c), got {values}"
+
+
+def test_the_ground_effect_reads_the_rotor_radius_from_the_robot_file(tmp_path):
+    """The rotor radius of the ground effect is the disc's radius in the robot file (0.12 m in ours), so a
+    robot with 0.10 m discs gets 0.10 m and its clip height."""
+    from mjdmc.sim.aerodynamics import GROUND_EFFECT_COEFF, AeroConfig, Aerodynamics
+
+    text = Path(DEFAULT_QUAD_XML).read_text()
+    disc = '<geom name="disc1" class="collision" type="cylinder" pos="0.3 0 0.03" size="0.12 0.004" mass="0.02"/>'
+    assert disc in text
+    robot = tmp_path / "small_discs.xml"
+    robot.write_text(text.replace(disc, disc.replace('size="0.12 0.004"', 'size="0.10 0.004"')))
+    for xml, radius in ((None, 0.12), (robot, 0.10)):
+        config = SceneConfig(starts=STARTS[:1]) if xml is None else SceneConfig(starts=STARTS[:1], quad_xml=xml)
+        air = Aerodynamics(build_scene(config), AeroConfig(ground_effect=True), seed=0)
+        assert air.rotor_radius == radius
+        assert air.ground_clip == pytest.approx(radius / 4 * np.sqrt(15 * GROUND_EFFECT_COEFF / 4), rel=1e-15)
+
+
+def test_rotor_forces_held_directly_add_their_change_to_the_saturated_count():
+    sim = Simulation(build_scene(SceneConfig(starts=STARTS)))
+    before = sim.saturated_rotor_commands
+    sim.apply_rotor_forces(np.full((2, 4), 5.0), 2)
+    sim.apply_rotor_forces(np.full((2, 4), 5.0), 3)
+    assert sim.saturated_rotor_commands == before + 5
+    np.testing.assert_array_equal(sim.scene.data.ctrl[sim.scene.actuator_ids.reshape(-1)], 5.0)
