@@ -391,6 +391,8 @@ def test_an_ignored_signal_stays_ignored_in_a_deferred_block():
     (["--set", "control.move_suppression=0.5"], "error: control.move_suppression: expected a number >= 1"),
     (["--set", "topology={}"], "error: topology.adjacency: missing (required)"),
     (["--set", "x=1\ny=2"], "--set 'x=1\\ny=2': expected key.path=value on one line"),
+    (["--set", "control.solver"], "mjdmc: error: --set control.solver: expected key.path=value\n"),
+    (["--set", "control..solver=daqp"], "mjdmc: error: --set control..solver=daqp: expected key.path=value\n"),
 ])
 def test_bad_inputs_are_one_line_naming_the_key(user, capsys, no_simulation, args, key):
     fails_cleanly([CASE2, "--out", "o", *args, "--quiet"], user, capsys, key)
