@@ -152,6 +152,29 @@ def test_orca_cone_of_a_small_combined_radius_by_hand():
     np.testing.assert_allclose(v + u[0], closest_on_cone(v, p, R, tau), atol=2e-3)
 
 
+
+def test_orca_half_spaces_of_pairs_at_rest_or_on_the_axis_by_hand_without_warnings():
+    """p = (2, 0, 0), R = 1, tau = 3: the cut-off sphere has centre (2/3, 0, 0) and radius 1/3; v = 0 and
+    v = (0.2, 0, 0) (no component across the axis) both take its near point (1/3, 0, 0), n = (-1, 0, 0).
+    No NumPy warning: a zero vector's direction is zero, not 0 / 0."""
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        n, u = orca_half_spaces(np.array([[2.0, 0, 0], [2.0, 0, 0]]), np.array([[0.0, 0, 0], [0.2, 0, 0]]),
+                                np.array([1.0, 1.0]), 3.0, DT)
+    np.testing.assert_allclose(n, [[-1.0, 0, 0], [-1.0, 0, 0]], atol=1e-12)
+    np.testing.assert_allclose(u, [[1 / 3, 0, 0], [1 / 3 - 0.2, 0, 0]], atol=1e-12)
+
+
+def test_orca_within_r_at_the_centre_of_the_one_step_sphere_takes_minus_the_axis():
+    """Closer than R (|p| = 0.25 m, R = 1 m) with v = p / delta (delta = 0.25 s): v is the centre of the
+    one-step sphere B(p / delta, R / delta), every point of its boundary is closest, and the rule takes the
+    one away from the neighbour: n = -p / |p| = (-1, 0, 0), u = (R / delta) n = (-4, 0, 0)."""
+    n, u = orca_half_spaces(np.array([[0.25, 0, 0]]), np.array([[1.0, 0, 0]]), np.array([1.0]), 3.0, 0.25)
+    np.testing.assert_allclose(n[0], [-1.0, 0, 0], atol=1e-12)
+    np.testing.assert_allclose(u[0], [-4.0, 0, 0], atol=1e-12)
+
 # -- barrier certificates ----------------------------------------------------------------------------------------------
 
 def test_cbf_certificate_is_the_derivative_of_the_barrier():

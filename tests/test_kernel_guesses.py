@@ -32,6 +32,20 @@ def test_two_active_rows_are_found_as_a_pair_guess():
     assert sorted(active[0]) == [(0, 1), (1, 1)]
 
 
+def test_a_previous_active_set_of_three_rows_is_verified():
+    """H = diag(1, 2, 4), g = -(1, 2, 4) (unconstrained optimum (1, 1, 1)) and x_i <= 0.5: the problem is
+    separable, every row is active and the optimum is (0.5, 0.5, 0.5); no single row or pair solves it, so
+    only the previous active set of all three rows does, and it is returned as the active set."""
+    H3 = np.diag([1.0, 2.0, 4.0])[None]
+    g = np.array([[-1.0, -2.0, -4.0]])
+    guess = [(0, 1), (1, 1), (2, 1)]
+    x, solved, active = verified_solution(H3, g, np.eye(3)[None], np.full((1, 3), -np.inf), np.full((1, 3), 0.5),
+                                          previous=[guess])
+    assert solved[0]
+    np.testing.assert_allclose(x[0], [0.5, 0.5, 0.5], atol=1e-12)
+    assert active == [guess]
+
+
 def test_a_problem_no_guess_solves_has_no_active_set():
     """Rows that cannot hold together (x1 <= 0 and x1 >= 1): unsolved, active set None."""
     C = np.array([[[1.0, 0.0], [1.0, 0.0]]])
