@@ -158,6 +158,17 @@ def test_a_users_rule_declares_its_defaults_as_a_table_or_a_function(tmp_path):
     assert sensed.mixer == "attitude"
 
 
+def test_a_value_the_user_wrote_wins_over_a_rules_default_even_when_it_is_false_or_zero(tmp_path):
+    """A rule that implies the downwash on and gusts of 1 m/s: the user's `false` and `0.0` stand."""
+    register_avoidance_rule("quiet_airy", Quiet, defaults={"physics.downwash": True, "physics.gust": 1.0},
+                            replace=True)
+    implied = load_scenario(_file(tmp_path), ["avoidance.method=quiet_airy"])
+    assert implied.method_defaults == {"physics.downwash": True, "physics.gust": 1.0}
+    written = load_scenario(_file(tmp_path), ["avoidance.method=quiet_airy", "physics.downwash=false",
+                                              "physics.gust=0.0"])
+    assert written.method_defaults == {} and written.aero.downwash is False and written.aero.gust == 0.0
+
+
 def test_a_rules_bad_default_is_a_one_line_error_naming_the_key(tmp_path):
     register_avoidance_rule("bad_default", Quiet, defaults={"control.tilt_limit": "steep"}, replace=True)
     with pytest.raises(Exception, match="control.tilt_limit: expected a number, got 'steep'"):
