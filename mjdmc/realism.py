@@ -138,14 +138,14 @@ class Realism:
                "fallen_agents": sorted(getattr(counts, "ground_agents", ())),
                "largest_downwash_n": self.aero.largest_downwash if self.aero is not None and
                self.aero.config.downwash else None}
+        quad, obstacle = flying_contacts(counts, self.stopped)  # pairs that touched while flying
         if self.flying is None:
             flying = {"min_pair_distance_m": metrics["min_pair_distance_m"],
                       "safety_violation_s": metrics["safety_violation_s"],
                       "obstacle_violation_s": metrics["obstacle_violation_s"],
-                      "quad_contacts": metrics["quad_contacts"], "obstacle_contacts": metrics["obstacle_contacts"]}
+                      "quad_contacts": quad, "obstacle_contacts": obstacle}
         else:
             d = self.flying.monitor
-            quad, obstacle = flying_contacts(counts, self.stopped)
             flying = {"min_pair_distance_m": d.min_pair_distance if d.min_pair else None,
                       "safety_violation_s": d.safety_violation_time, "obstacle_violation_s": d.obstacle_violation_time,
                       "quad_contacts": quad, "obstacle_contacts": obstacle}

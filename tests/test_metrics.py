@@ -157,3 +157,18 @@ def test_the_completion_report_of_an_agent_stuck_off_its_slot_by_hand():
                       "slot_error_before_m": pytest.approx(1.0), "window_s": pytest.approx(10.0),
                       "mean_speed_mps": 0.0, "nearest_agent": 1, "nearest_agent_m": pytest.approx(2.0),
                       "nearest_obstacle": 1, "nearest_obstacle_m": pytest.approx(2.0)}
+
+
+def test_the_completion_report_of_a_lone_agent_names_no_nearest_agent_or_obstacle():
+    """One agent 2 m below its altitude, at rest, no obstacles: "stuck", no nearest agent (None, not an
+    infinite distance), and no obstacle fields."""
+    from mjdmc.sim.metrics import completion_report
+
+    time = np.linspace(0.0, 20.0, 201)
+    position = np.tile([1.0, 2.0, 3.0], (201, 1, 1))
+    report = completion_report(time, position, np.zeros_like(position), np.zeros((1, 2)), np.array([5.0]),
+                               np.zeros((0, 3)), np.zeros(0))
+    (entry,) = report["agents"]
+    assert entry["verdict"] == "stuck" and entry["slot_error_m"] == pytest.approx(2.0)
+    assert entry["nearest_agent"] is None and entry["nearest_agent_m"] is None
+    assert "nearest_obstacle" not in entry and "nearest_obstacle_m" not in entry

@@ -739,3 +739,16 @@ def test_the_estimation_error_is_the_rms_and_max_of_the_error_norms_with_angles_
     np.testing.assert_allclose(list(error.values()), expected, rtol=1e-12)
     exact = estimation_error({"position": z, "velocity": z, "euler": z})  # the controller read the state
     assert exact == dict.fromkeys(error, 0.0)
+
+
+def test_the_flying_contacts_are_the_pairs_that_touched_while_flying_with_or_without_a_fault():
+    """Two agents flown head on into each other touch (MuJoCo: 21 physics steps in contact, one pair); with
+    agent 1's rotor failing after the touch (9.5 s) the flying verdict counts that one pair, and without a
+    fault the same."""
+    data = Path(__file__).parent / "data" / "head_on.toml"
+    for fault in ("9.5", None):
+        extra = [] if fault is None else [f'faults=[{{agent = 1, time = {fault}, kind = "motor_out"}}]']
+        m = simulate(load_scenario(str(data), extra)).metrics
+        assert m["quad_contacts"] > 1  # physics steps
+        assert m["flying"]["quad_contacts"] == 1 and m["flying"]["obstacle_contacts"] == 0, fault
+        assert not m["safe_among_flying"]

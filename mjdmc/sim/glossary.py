@@ -86,9 +86,10 @@ METRICS: dict[str, tuple[str, str]] = {
     "ground_contacts": ("physics steps", "steps with a quad touching the ground after a fault"),
     "fallen_agents": ("-", "1-based agents that fell to the ground after a fault"),
     "largest_downwash_n": ("N", "the largest downwash force on an agent; null with `physics.downwash` off"),
-    "flying": ("m, s, physics steps", "`min_pair_distance_m`, `safety_violation_s`, `obstacle_violation_s`, "
-                                      "`quad_contacts`, `obstacle_contacts` among the agents still flying (an "
-                                      "agent with a `motor_out` fault is left out from its fault on)"),
+    "flying": ("m, s, pairs", "`min_pair_distance_m`, `safety_violation_s`, `obstacle_violation_s` among the "
+                              "agents still flying (an agent with a `motor_out` fault is left out from its fault "
+                              "on), and `quad_contacts`, `obstacle_contacts`: the quad pairs and agent-sphere "
+                              "pairs whose first MuJoCo contact came while their agents still flew"),
     "safe_among_flying": ("-", "no violation and no contact among the agents still flying (a campaign's *safe*)"),
 }
 
