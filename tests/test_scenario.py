@@ -113,6 +113,8 @@ def test_run_writes_metrics_timeseries_and_resolved_scenario(tmp_path):
                 "softened_problems", "solve_time_ms", "wall_time_s", "realtime_factor"]:
         assert key in metrics, key
     assert metrics["duration_s"] == 3.0 and metrics["n_agents"] == 4
+    # docs/metrics.md: simulated seconds per wall second
+    assert metrics["realtime_factor"] == pytest.approx(3.0 / metrics["wall_time_s"], rel=1e-12)
     assert set(metrics["solve_time_ms"]["z"]) == {"mean", "p50", "p99"}
     resolved = json.loads((out / "scenario.json").read_text())
     assert resolved["control"]["move_suppression"]["z"] == 1.1
