@@ -172,3 +172,17 @@ def test_the_completion_report_of_a_lone_agent_names_no_nearest_agent_or_obstacl
     assert entry["verdict"] == "stuck" and entry["slot_error_m"] == pytest.approx(2.0)
     assert entry["nearest_agent"] is None and entry["nearest_agent_m"] is None
     assert "nearest_obstacle" not in entry and "nearest_obstacle_m" not in entry
+
+
+def test_the_completion_report_names_the_nearest_of_several_obstacles_by_its_clearance():
+    """A lone agent at (1, 2, 3) off its slot; spheres at 10 m (radius 1) and 4 m (radius 0.5) from it: the
+    nearest is sphere 2, 3.5 m from its surface."""
+    from mjdmc.sim.metrics import completion_report
+
+    time = np.linspace(0.0, 20.0, 201)
+    position = np.tile([1.0, 2.0, 3.0], (201, 1, 1))
+    centers = np.array([[11.0, 2.0, 3.0], [1.0, 6.0, 3.0]])
+    report = completion_report(time, position, np.zeros_like(position), np.zeros((1, 2)), np.array([5.0]),
+                               centers, np.array([1.0, 0.5]))
+    (entry,) = report["agents"]
+    assert entry["nearest_obstacle"] == 2 and entry["nearest_obstacle_m"] == pytest.approx(3.5)
