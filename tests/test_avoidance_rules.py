@@ -247,3 +247,47 @@ def test_case_3_bounds_no_axis_without_motion_and_floors_its_z_cap():
     lower, upper = down.bounds(moved, _free(moved, [0, 0, 0]), nb)
     assert np.all(np.isinf(lower[0])) and np.all(np.isinf(upper[0]))
     assert np.all(upper[1] == 1.5) and np.all(np.isinf(lower[1]))
+
+
+def test_a_rule_is_built_knowing_the_static_spheres_and_steps_knowing_the_moving_ones_within_range():
+    """Case 4's two spheres and a third moving one (1 m radius) 12.5 m from agent 1's start, the sensing
+    range 12 m: the rule is built with the two static spheres (`RuleContext`), and at its first step agent 1
+    knows the moving sphere (11.5 m from its surface) while agents 2 and 3, over 12.5 m from its surface, do
+    not (their centres' distances minus the radius)."""
+    from mjdmc.control.avoidance import register_avoidance_rule
+    from mjdmc.control.multiagent.team import build_team
+    from mjdmc.plant.quad import load_quad_params
+    from mjdmc.plant.state import AgentStates
+    from mjdmc.run import load_scenario
+
+    seen = {}
+
+    class Recorder:
+        wants_predictions = False
+
+        def __init__(self, config, context):
+            seen["context"] = context
+
+        def rows(self, knowledge):
+            seen["moving"] = knowledge.moving
+            none = np.zeros(0, dtype=int)
+            return OutputRows(none, np.zeros((0, 3)), none, none, np.zeros(0), np.zeros(0))
+
+    register_avoidance_rule("recorder", Recorder, replace=True)
+    s = load_scenario("thesis/case4", ["avoidance.method=recorder"])
+    assert s.avoidance.sensing_range == 12.0
+    starts = np.array(s.starts)
+    static = np.array([o.center for o in s.obstacles])
+    centers = np.vstack([static, starts[0, :3] + [0.0, 12.5, 0.0]])
+    radii = np.array([2.0, 3.0, 1.0])
+    velocities = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 0.0], [1.0, 0.0, 0.0]])
+    team = build_team(starts, np.array(s.adjacency), s.formation, s.control, load_quad_params(), s.avoidance,
+                      centers, radii, velocities)
+    np.testing.assert_array_equal(seen["context"].obstacle_centers, static)
+    np.testing.assert_array_equal(seen["context"].obstacle_radii, [2.0, 3.0])
+    z = np.zeros((3, 3))
+    team.compute(0.0, AgentStates(position=starts[:, :3], velocity=z, euler=z.copy(), euler_rates=z.copy(),
+                                  body_rates=z.copy()))
+    surface = np.linalg.norm(starts[:, :3] - centers[2], axis=1) - 1.0
+    assert surface[0] == pytest.approx(11.5) and np.all(surface[1:] > 12.5)
+    assert seen["moving"].known[:, 0].tolist() == [True, False, False]
