@@ -752,3 +752,24 @@ def test_the_flying_contacts_are_the_pairs_that_touched_while_flying_with_or_wit
         assert m["quad_contacts"] > 1  # physics steps
         assert m["flying"]["quad_contacts"] == 1 and m["flying"]["obstacle_contacts"] == 0, fault
         assert not m["safe_among_flying"]
+
+
+def test_the_radio_range_is_judged_on_the_true_positions_while_the_agents_send_their_estimates():
+    """Position fixes with 3 m of noise and a 9 m radio range on Case 2: at each step the messages lost to
+    the range are those of the edges whose agents' true positions (the plant's) lie over 9 m apart, counted
+    by hand, not those of the noisy positions sent, which differ from them."""
+    from mjdmc.flight import Flight
+
+    flight = Flight(load_scenario(CASE2, ["communication.range=9.0", "sensing.position_noise=3.0",
+                                          "sensing.estimator=none", *PACKAGE_READINGS]))
+    flight.reset()
+    edges = np.argwhere(np.array(flight.scenario.adjacency) > 0)  # (receiver, sender)
+    expected, sent_apart = 0, 0
+    for _ in range(10):
+        true = flight.plant.observe().position
+        expected += int((np.linalg.norm(true[edges[:, 0]] - true[edges[:, 1]], axis=1) > 9.0).sum())
+        record = flight.step()
+        seen = record.seen.position
+        sent_apart += int((np.linalg.norm(seen[edges[:, 0]] - seen[edges[:, 1]], axis=1) > 9.0).sum())
+    assert flight.realism.channel.stats.out_of_range == expected > 0
+    assert sent_apart != expected
