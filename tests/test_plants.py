@@ -195,6 +195,13 @@ def test_distance_monitor_counts_obstacle_time_and_the_lowest_altitude():
     assert monitor.min_altitude == -0.5
     assert monitor.obstacle_violation_time == pytest.approx(0.002)  # clearance 0.5 < r_s = 0.75 once; 1.0 is not
     assert monitor.min_obstacle_clearance == pytest.approx(0.5)
+    assert monitor.min_obstacle_pair == (2, 1) and monitor.min_obstacle_time == pytest.approx(0.004)
+    wider = DistanceMonitor(scene, 1.5, obstacle_safety=1.2)  # a clearance of its own: both samples inside it
+    wider.update_batch(times, positions)
+    assert wider.obstacle_violation_time == pytest.approx(0.004)
+    bare = DistanceMonitor(build_scene(SceneConfig(starts=((0, 0, 0, 0), (3, 0, 0, 0)))), 1.5)
+    bare.update_batch(times, positions)  # no obstacles: nothing to report, as null in metrics.json
+    assert bare.min_obstacle_clearance is None and bare.min_obstacle_pair is None and bare.min_obstacle_time is None
 
 
 def test_a_plant_registered_with_a_factory_that_cannot_be_called_is_one_line_naming_it():
