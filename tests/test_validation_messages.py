@@ -131,3 +131,11 @@ def test_the_control_periods_and_the_physics_substeps_name_what_they_refuse():
     with pytest.raises(ConfigError) as err:
         substeps_per_period(0.0511, 0.002)
     assert str(err.value) == "control.sample_time: 0.0511 s is not a whole number of physics timesteps (0.002 s)"
+
+
+def test_an_unknown_input_constraint_mode_is_named_with_the_modes():
+    from mjdmc.control.optimization.kernel import KernelSettings
+
+    with pytest.raises(ConfigError) as err:
+        KernelSettings(mode="soft")
+    assert str(err.value) == "control.input_constraint: expected one of ('barrier', 'hard'), got 'soft'"
