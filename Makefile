@@ -84,8 +84,8 @@ mutate: $(STAMP)
 
 # the score per module from a seeded, stratified sample (tools/mutate_sample.py: 1500 mutants, at least 12
 # per module, seed 28, recorded in mutants/mutate_sample.json at the first run); resumable: run it again to
-# go on (MUTATE_LIMIT=K tests at most K more mutants in this run, MUTATE_CHILDREN=2 two at once: only on
-# idle cores, or slowed mutants end as "timeout"); docs/testing.md
+# go on (MUTATE_LIMIT=K tests at most K more mutants in this run, MUTATE_CHILDREN=2 two at once: mutmut's
+# timeouts are CPU-time limits, so a loaded machine slows the run but times no mutant out); docs/testing.md
 MUTATE_LIMIT ?=
 MUTATE_CHILDREN ?= 1
 mutate-sample: $(STAMP)

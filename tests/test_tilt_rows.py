@@ -68,6 +68,26 @@ def test_tilt_rows_keep_the_predicted_tilt_within_the_limit(limit):
     assert np.abs(free).max() > 1.5 * limit  # ... because without it the move tilts far more
 
 
+def _x_plus_half_y_rule(low: float, high: float) -> type:
+    """A rule class whose one coupled row per agent, on horizon step 1, keeps (x + y / 2)_hat within
+    [low, high] [m] of the agent's own x + y / 2 now."""
+    from mjdmc.control.avoidance.rules import OutputRows
+
+    class XPlusHalfY:
+        wants_predictions = False
+
+        def __init__(self, config, context):
+            pass
+
+        def rows(self, knowledge):
+            one = np.ones(knowledge.size, dtype=int)
+            now = knowledge.position[:, 0] + 0.5 * knowledge.position[:, 1]
+            return OutputRows(np.arange(knowledge.size), np.tile([1.0, 0.5, 0.0], (knowledge.size, 1)), one, one,
+                              now + low, now + high)
+
+    return XPlusHalfY
+
+
 def _sprint(extra):
     """One agent sent 25 m away at once (a lead of 100 m: the desired position is the goal)."""
     return load_scenario("thesis/baseline", [
@@ -91,21 +111,8 @@ def test_where_rows_conflict_the_tilt_bound_gives_least():
     every step; the relaxation moves the tilt rows by s / TILT_STIFFNESS only, so the flown tilt stays at
     the limit (linear plant, where the tilt model is exact) while the row is relaxed by metres."""
     from mjdmc.control.avoidance import register_avoidance_rule
-    from mjdmc.control.avoidance.rules import OutputRows
 
-    class Ahead:
-        wants_predictions = False
-
-        def __init__(self, config, context):
-            pass
-
-        def rows(self, knowledge):
-            one = np.ones(knowledge.size, dtype=int)
-            return OutputRows(np.arange(knowledge.size), np.tile([1.0, 0.5, 0.0], (knowledge.size, 1)), one, one,
-                              knowledge.position[:, 0] + 0.5 * knowledge.position[:, 1] + 3.0,
-                              np.full(knowledge.size, np.inf))
-
-    register_avoidance_rule("ahead", Ahead, replace=True)
+    register_avoidance_rule("ahead", _x_plus_half_y_rule(3.0, np.inf), replace=True)
     m = simulate(_sprint(["control.tilt_limit=0.2", "avoidance.method=ahead", "duration=4"])).metrics
     assert m["softened_problems"] >= 70  # softened at (nearly) every step
     assert m["max_abs_pitch_rad"] <= 0.2 + 0.005
@@ -116,20 +123,8 @@ def test_coupled_rows_from_a_rule_that_declares_none_load_the_compiled_assembly_
     the NumPy route (`control.solver = "proxqp"`): the compiled coupled assembly is loaded at the first
     coupled rows, and the flight is bit for bit the one of the same rule declaring them."""
     from mjdmc.control.avoidance import register_avoidance_rule
-    from mjdmc.control.avoidance.rules import OutputRows
 
-    class Ahead:
-        wants_predictions = False
-        couples_axes = True
-
-        def __init__(self, config, context):
-            pass
-
-        def rows(self, knowledge):
-            one = np.ones(knowledge.size, dtype=int)
-            return OutputRows(np.arange(knowledge.size), np.tile([1.0, 0.5, 0.0], (knowledge.size, 1)), one, one,
-                              knowledge.position[:, 0] + 0.5 * knowledge.position[:, 1] - 1.0,
-                              knowledge.position[:, 0] + 0.5 * knowledge.position[:, 1] + 0.2)
+    Ahead = _x_plus_half_y_rule(-1.0, 0.2)
 
     class AheadUndeclared(Ahead):
         couples_axes = False

@@ -10,7 +10,7 @@ it in `mutants/mutate_sample.json` (its size, seed, floor, the commit, every mod
 and the names drawn, in the order they are tested); later runs continue that recorded sample (a run with
 other `--size`, `--seed` or `--floor` is refused: delete the file to draw anew) and test, in chunks, the
 drawn mutants mutmut has not checked yet, at most `--limit` of them per run, `--children` at a time (each
-mutant's tests are one process; with more children than idle cores a slowed mutant may end as "timeout").  `mutants/` keeps mutmut's
+mutant's tests are one process; mutmut's timeouts are limits on its CPU time, so load does not cause them).  `mutants/` keeps mutmut's
 results, each saved as it comes, so a run that is stopped loses only the mutant under test (each chunk
 first runs the tests of its mutants on the clean code, most of the selection: chunks are large).
 
