@@ -234,6 +234,38 @@ def test_case_1_ground_row_adds_z_min_0_only_with_a_neighbour_in_range():
     assert not av.active.any()
 
 
+def test_case_1_with_evasion_signs_lifts_the_up_agents_and_caps_the_down_agents():
+    """Ours: with `avoidance.evasion`, a +1 agent within r_a of a neighbour takes z_min = z_i + z_e (5.13)
+    and no cap; a -1 agent the thesis' cap (5.12), floored, with the ground row's z_min = 0."""
+    config = case(1, distance=6.0, evasion=(1, -1), evasion_floor=7.5, ground_row=True)
+    up, down = AgentAvoidance(config, 0, 180), AgentAvoidance(config, 1, 180)
+    pos, nb = np.array([0.0, 0.0, 10.0]), np.array([[3.0, 0.0, 10.0]])  # r = 3 m: z_e = 3
+    lower, upper = up.bounds(pos, _free(pos, [0, 0, 0]), nb)
+    assert np.all(lower[2] == 13.0) and np.all(upper[2] == INF)
+    assert np.all(np.isinf(lower[:2])) and np.all(np.isinf(upper[:2]))
+    lower, upper = down.bounds(pos, _free(pos, [0, 0, 0]), nb)
+    assert np.all(upper[2] == 7.5) and np.all(lower[2] == 0.0)  # 10 - 3 = 7 m, floored to 7.5 m
+    lower, upper = up.bounds(pos, _free(pos, [0, 0, 0]), np.array([[7.0, 0.0, 10.0]]))
+    assert not up.active.any()
+    # without the signs every agent takes the cap, as the thesis' Case 1
+    lower, upper = AgentAvoidance(case(1, distance=6.0), 0, 180).bounds(pos, _free(pos, [0, 0, 0]), nb)
+    assert np.all(upper[2] == 7.0) and np.all(np.isinf(lower[2]))
+
+
+def test_case_1_needs_no_evasion_signs():
+    case(1, distance=6.0).validate(2)  # the thesis' Case 1: every agent evades down
+    case(1, distance=6.0, evasion=(-1, 1)).validate(2)
+
+
+@pytest.mark.parametrize("evasion, message", [
+    ((1, 0), r"^avoidance.evasion: expected \+1 or -1, got 0$"),
+    ((1,), r"^avoidance.evasion: expected one of \+1/-1 per agent \(2\), got 1$"),
+])
+def test_case_1_evasion_signs_are_checked_as_case_3s(evasion, message):
+    with pytest.raises(ConfigError, match=message):
+        case(1, distance=6.0, evasion=evasion).validate(2)
+
+
 def test_case_3_bounds_no_axis_without_motion_and_floors_its_z_cap():
     """Table 5.2: at the first step (no previous position) and on an axis the agent did not move along,
     x and y are free; evasion_floor caps (5.14) from below."""

@@ -161,7 +161,7 @@ def test_the_completion_report_of_an_agent_stuck_off_its_slot_by_hand():
 
 def test_the_completion_report_of_a_lone_agent_names_no_nearest_agent_or_obstacle():
     """One agent 2 m below its altitude, at rest, no obstacles: "stuck", no nearest agent (None, not an
-    infinite distance), and no obstacle fields."""
+    infinite distance) and no nearest obstacle (None as well)."""
     from mjdmc.sim.metrics import completion_report
 
     time = np.linspace(0.0, 20.0, 201)
@@ -171,7 +171,7 @@ def test_the_completion_report_of_a_lone_agent_names_no_nearest_agent_or_obstacl
     (entry,) = report["agents"]
     assert entry["verdict"] == "stuck" and entry["slot_error_m"] == pytest.approx(2.0)
     assert entry["nearest_agent"] is None and entry["nearest_agent_m"] is None
-    assert "nearest_obstacle" not in entry and "nearest_obstacle_m" not in entry
+    assert entry["nearest_obstacle"] is None and entry["nearest_obstacle_m"] is None
 
 
 def test_the_completion_report_names_the_nearest_of_several_obstacles_by_its_clearance():

@@ -74,7 +74,8 @@ METRICS: dict[str, tuple[str, str]] = {
                                 "(`near`, `approaching`, `stuck`, `circling`), and per agent (`agents`): "
                                 "`agent`, `verdict`, `slot_error_m` (at the end), `slot_error_before_m` (`window_s` before), "
                                 "`mean_speed_mps`, `nearest_agent`, `nearest_agent_m`, `nearest_obstacle`, "
-                                "`nearest_obstacle_m` (`mjdmc.sim.metrics.completion_report`)"),
+                                "`nearest_obstacle_m` (null for a lone agent, resp. without obstacles; "
+                                "`mjdmc.sim.metrics.completion_report`)"),
     "start_jitter_m": ("m", "standard deviation of the seeded x-y start offsets (0: the file's starts)"),
     "estimation_error": ("m, m/s, rad", "with `[sensing]`: `position_rms_m`, `position_max_m`, "
                                         "`velocity_rms_mps`, `velocity_max_mps`, `attitude_rms_rad`, "

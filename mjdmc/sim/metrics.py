@@ -82,7 +82,8 @@ def completion_report(time: np.ndarray, position: np.ndarray, velocity: np.ndarr
         entry = {"agent": int(i) + 1, "verdict": verdict, "slot_error_m": now, "slot_error_before_m": before,
                  "window_s": span, "mean_speed_mps": speed,
                  "nearest_agent": int(np.argmin(gap)) + 1 if len(gap) > 1 else None,
-                 "nearest_agent_m": float(gap.min()) if len(gap) > 1 else None}
+                 "nearest_agent_m": float(gap.min()) if len(gap) > 1 else None,
+                 "nearest_obstacle": None, "nearest_obstacle_m": None}
         if len(obstacle_radii):
             clearance = np.linalg.norm(obstacle_centers - position[-1, i], axis=1) - obstacle_radii
             entry["nearest_obstacle"] = int(np.argmin(clearance)) + 1

@@ -33,7 +33,9 @@ class AvoidanceConfig:
         safety_radius: r_s [m]; the pair safety distance is 2 r_s.
         distance: avoidance distance r_a [m], > 2 r_s.
         directions: Case 2, one of "x", "y", "z" per agent.
-        evasion: Case 3, +1 (up) or -1 (down) per agent.
+        evasion: Case 3, +1 (up) or -1 (down) per agent; Case 1 (ours, optional): the same signs,
+            +1 evading up by z_min = z_i + z_e (5.13) instead of down by (5.12) (None: the thesis,
+            every agent down).
         rule: Cases 2 and 4, how a bound's side is chosen: "shape" (the
             thesis' Table 5.1: against the predicted motion) or "side"
             (our variant: against the other body, i.e. the agent may not
@@ -70,8 +72,9 @@ class AvoidanceConfig:
                               rule="> 2 r_s where a rule is on")
     directions: tuple[str, ...] | None = setting(None, STRINGS, "Case 2: the direction of each agent's bounds",
                                                  rule="one of \"x\", \"y\", \"z\" per agent (Case 2)")
-    evasion: tuple[int, ...] | None = setting(None, INTEGERS, "Case 3: up (+1) or down (-1) per agent",
-                                              rule="one of +1 / -1 per agent (Case 3)")
+    evasion: tuple[int, ...] | None = setting(None, INTEGERS, "Case 3: up (+1) or down (-1) per agent; Case 1 "
+                                              "(ours): the same, where the thesis evades every agent down",
+                                              rule="one of +1 / -1 per agent (Case 3; optional in Case 1)")
     rule: str = setting("shape", STRING, "Cases 2 and 4: a bound's side against the predicted motion (Table 5.1) "
                         "or against the other body (ours)", choices=SIDE_RULES)
     evasion_floor: float | None = setting(None, NUMBER, "Cases 1 and 3 (ours): z_max never below this altitude",

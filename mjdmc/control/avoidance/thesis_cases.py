@@ -11,7 +11,9 @@ Rules registered here (`[avoidance] method`, or the alias `case = 1..4`):
 
 - "case1" (Algorithm 1): actual distance r (5.1) to a neighbour <= r_a:
   z_e = r_a - r (5.11), z_max = z_i - z_e (5.12); z only.  (The closest
-  neighbour sets z_e.)
+  neighbour sets z_e.)  Ours, with `avoidance.evasion` set: the agents with
+  +1 evade up instead, z_min = z_i + z_e as Case 3's (5.13), so that two
+  neighbours at one altitude do not take the same cap.
 - "case2" (Algorithm 2): predicted distance r_p (5.2) <= r_a anywhere on the
   horizon: in the agent's one predetermined direction, the shape rule of
   Table 5.1 with sigma_1 = the predicted output at the earliest such step
@@ -58,6 +60,12 @@ def _check_per_agent(values, n_agents: int, key: str, one: str, allowed, each: s
 def _check_case2(config, n_agents: int) -> None:
     check_no_params(config)
     _check_per_agent(config.directions, n_agents, "directions", "one direction", DIRECTIONS, f"each of {DIRECTIONS}")
+
+
+def _check_case1(config, n_agents: int) -> None:
+    check_no_params(config)
+    if config.evasion is not None:
+        _check_per_agent(config.evasion, n_agents, "evasion", "one of +1/-1", (1, -1), "+1 or -1")
 
 
 def _check_case3(config, n_agents: int) -> None:
@@ -120,8 +128,19 @@ def _conflict_rows(size: int, agent: np.ndarray, axis: np.ndarray, low: np.ndarr
     return OutputRows(agent, weights, first, last, low, high)
 
 
+def _evade_in_z(lower: np.ndarray, upper: np.ndarray, z: np.ndarray, z_e: np.ndarray, up: np.ndarray,
+                down: np.ndarray, floor: float, ground_row: bool) -> None:
+    """Write the z evasion bounds in place: agents `up` (A,) take z_min = z + z_e (5.13), agents `down`
+    z_max = z - z_e (5.12)/(5.14), never below `floor` [m], with the complementary z_min = 0 if `ground_row`."""
+    lower[up, 2] = z[up] + z_e[up]
+    upper[down, 2] = np.maximum(z[down] - z_e[down], floor)
+    if ground_row:
+        lower[down, 2] = 0.0
+
+
 class Case1:
-    """(5.11)-(5.12): a neighbour within r_a caps z at z_i - z_e."""
+    """(5.11)-(5.12): a neighbour within r_a caps z at z_i - z_e (with `evasion`, ours: the agents
+    with +1 are lifted to z_i + z_e instead, (5.13))."""
 
     wants_predictions = False
     couples_axes = False
@@ -130,15 +149,16 @@ class Case1:
         self.r_a, self.horizon = config.distance, context.horizon
         self.floor = -np.inf if config.evasion_floor is None else config.evasion_floor
         self.ground_row = config.ground_row
+        self.evasion = np.full(context.n_agents, -1) if config.evasion is None else np.asarray(config.evasion)
 
     def rows(self, knowledge: Knowledge) -> OutputRows:
         lower, upper = _open_bounds(knowledge.size)
         closest = _nearest_within(knowledge, self.r_a)
         near = np.isfinite(closest)
-        z_e = self.r_a - closest[near]
-        upper[near, 2] = np.maximum(knowledge.position[near, 2] - z_e, self.floor)
-        if self.ground_row:
-            lower[near, 2] = 0.0
+        z, z_e = knowledge.position[:, 2], self.r_a - closest
+        up = near & (self.evasion[knowledge.agents] > 0)
+        down = near & ~up
+        _evade_in_z(lower, upper, z, z_e, up, down, self.floor, self.ground_row)
         return OutputRows.axis_bounds(lower, upper, self.horizon)
 
 
@@ -167,9 +187,7 @@ class Case3:
         lower[:, :2] = np.where(near[:, None] & moving_down, position[:, :2], -np.inf)
         up = near & (self.evasion[agents] > 0)
         down = near & ~up
-        lower[up, 2] = position[up, 2] + z_e[up]  # (5.13)
-        upper[down, 2] = np.maximum(position[down, 2] - z_e[down], self.floor)  # (5.14)
-        lower[down, 2] = 0.0
+        _evade_in_z(lower, upper, position[:, 2], z_e, up, down, self.floor, ground_row=True)
         return OutputRows.axis_bounds(lower, upper, self.horizon)
 
 
@@ -258,7 +276,7 @@ class Case4:
         return _conflict_rows(A, agent[rows], axis[rows], low, high, k1, self.steps, self.horizon)
 
 
-register_avoidance_rule("case1", Case1)
+register_avoidance_rule("case1", Case1, validate=_check_case1)
 register_avoidance_rule("case2", Case2, validate=_check_case2)
 register_avoidance_rule("case3", Case3, validate=_check_case3)
 register_avoidance_rule("case4", Case4)
