@@ -117,20 +117,18 @@ def test_the_control_periods_and_the_physics_substeps_name_what_they_refuse():
     from mjdmc.sim.stepping import substeps_per_period
 
     assert control_periods(1.0, 0.05) == 20 and substeps_per_period(0.05, 0.002) == 25
-    for duration in (0.0, -1.0):
+    refused = [(control_periods, (duration, 0.05), f"duration: expected a positive number of seconds, got {duration}")
+               for duration in (0.0, -1.0)]
+    refused.append((control_periods, (0.07, 0.05),
+                    "duration: expected a whole number (>= 1) of control periods of 0.05 s, got 0.07"))
+    refused += [(substeps_per_period, (period, 0.002), f"control.sample_time: expected a positive number, got {period}")
+                for period in (0.0, -0.05)]
+    refused.append((substeps_per_period, (0.0511, 0.002),
+                    "control.sample_time: 0.0511 s is not a whole number of physics timesteps (0.002 s)"))
+    for call, args, message in refused:
         with pytest.raises(ConfigError) as err:
-            control_periods(duration, 0.05)
-        assert str(err.value) == f"duration: expected a positive number of seconds, got {duration}"
-    with pytest.raises(ConfigError) as err:
-        control_periods(0.07, 0.05)
-    assert str(err.value) == "duration: expected a whole number (>= 1) of control periods of 0.05 s, got 0.07"
-    for period in (0.0, -0.05):
-        with pytest.raises(ConfigError) as err:
-            substeps_per_period(period, 0.002)
-        assert str(err.value) == f"control.sample_time: expected a positive number, got {period}"
-    with pytest.raises(ConfigError) as err:
-        substeps_per_period(0.0511, 0.002)
-    assert str(err.value) == "control.sample_time: 0.0511 s is not a whole number of physics timesteps (0.002 s)"
+            call(*args)
+        assert str(err.value) == message
 
 
 def test_an_unknown_input_constraint_mode_is_named_with_the_modes():

@@ -30,6 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
+from mjdmc.apps.campaign import wilson_interval
 from mjdmc.resources import resolve_scenario
 from mjdmc.run import load_scenario, simulate
 
@@ -53,24 +54,26 @@ VARIANTS = {
 }
 
 
-def wilson(k: int, n: int, z: float = 1.96) -> tuple[float, float]:
-    """The Wilson score interval of k successes in n runs [%]."""
-    p, d = k / n, 1 + z * z / n
-    centre, half = (p + z * z / (2 * n)) / d, z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / d
-    return 100 * max(0.0, centre - half), 100 * min(1.0, centre + half)
-
-
 def campaign(out: Path, scenario: str, duration: float | None, overrides: tuple[str, ...], plant: str,
              args: argparse.Namespace) -> Path:
-    """Fly the campaign into `out` unless it finished there; return the folder."""
-    if (out / "summary.json").exists() and not json.loads((out / "summary.json").read_text())["interrupted"]:
-        return out
+    """Fly the campaign into `out` (resuming an interrupted one) unless it finished there; return the
+    folder.  A folder that holds another campaign (seeds, jitter, duration or settings) is refused."""
     command = [str(ROOT / ".venv" / "bin" / "mjdmc"), "campaign", scenario, "--out", str(out), "--seeds", args.seeds,
                "--jitter", str(args.jitter), "--jobs", str(args.jobs), "--quiet", "--set", f"plant={plant}"]
     if duration is not None:
         command += ["--duration", str(duration)]
     for override in overrides:
         command += ["--set", override]
+    summary = out / "summary.json"
+    if summary.exists():
+        held = json.loads(summary.read_text())
+        wanted = {"seed_list": args.seeds, "jitter_m": args.jitter, "duration_s": duration,
+                  "overrides": [f"plant={plant}", *overrides]}
+        if any(held.get(key) != value for key, value in wanted.items()):
+            raise SystemExit(f"{out}: holds another campaign than {wanted}; choose another --out")
+        if not held["interrupted"]:
+            return out
+        command.append("--resume")
     subprocess.run(command, check=True, cwd=ROOT)
     return out
 
@@ -96,7 +99,7 @@ def row(name: str, plant: str, folder: Path) -> str:
         values = sorted(values)
         return f"{values[0]:.2f} / {values[len(values) // 2]:.2f}" if values else "-"
 
-    lo, hi = wilson(safe, n)
+    lo, hi = (100 * bound for bound in wilson_interval(safe, n))
     cells = [name, plant, f"{safe}/{n} ({lo:.0f}-{hi:.0f} %)",
              f"{sum(p >= SAFETY for p in pair)} ({spread(pair)} m)",
              ", ".join(f"{p} x{k}" for p, k in close.most_common()) or "-",
