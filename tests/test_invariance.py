@@ -12,7 +12,8 @@ written, and a mirror that keeps the axes' signs (x and y swapped) agrees to 1e-
 
 Under the package's readings.  The thesis files' u^-(0) = 0 is not invariant: with no MPC input at the
 first step the state feedback u_f = -K x regulates to the origin, so a shifted scenario starts with another
-pull (Case 2 shifted by SHIFT tilts 0.57 rad against 0.16 unshifted: the last test)."""
+pull (Case 2 shifted by SHIFT tilts 0.57 rad against 0.16 unshifted), and the formation ends centred on the
+origin with psi = 0 wherever it started (the last two tests)."""
 
 import copy
 import tomllib
@@ -118,3 +119,24 @@ def test_a_zero_initial_input_makes_the_outcome_depend_on_where_the_origin_lies(
     moved = simulate(scenario_from_tree(_moved(_tree("case2", package=False), False, SHIFT))).metrics
     tilt = [max(m["max_abs_roll_rad"], m["max_abs_pitch_rad"]) for m in (base, moved)]
     assert abs(tilt[1] - tilt[0]) > 0.1
+
+
+@pytest.mark.parametrize("initial_input", ["zero", "hold"])
+def test_the_initial_input_decides_where_the_formation_ends(initial_input):
+    """The baseline shifted by SHIFT, 60 s on the linear model.  u^-(0) = 0: the feedback (4.1) regulates every
+    axis to the absolute zero and consensus over the undirected ring only shapes the team, so the formation ends
+    centred on the origin with psi = 0 wherever it started (the thesis' yaw "converged to a value of 0 radians"
+    from starts of mean 0.25 rad, Figs. 6.9, 6.13).  u^-(0) = hold: each agent's start is an equilibrium, the
+    consensus keeps the team's mean, so the formation ends centred on the starts' centroid with psi at their
+    mean yaw."""
+    tree = _moved(_tree("baseline", package=False), False, SHIFT)
+    tree["duration"] = 60.0
+    tree["control"]["initial_input"] = initial_input
+    trajectory = simulate(scenario_from_tree(tree)).trajectory
+    starts = np.array([agent["start"] for agent in tree["agents"]])
+    centre, yaw = trajectory["position"][-1, :, :2].mean(axis=0), trajectory["euler"][-1, :, 2]
+    expected_centre, expected_yaw = ((np.zeros(2), 0.0) if initial_input == "zero"
+                                     else (starts[:, :2].mean(axis=0), starts[:, 3].mean()))
+    assert np.linalg.norm(starts[:, :2].mean(axis=0)) > 40.0  # far from the origin
+    np.testing.assert_allclose(centre, expected_centre, atol=0.01)
+    np.testing.assert_allclose(yaw, expected_yaw, atol=1e-3)

@@ -1,9 +1,10 @@
-"""Cases 1 and 4 as written and with options of ours (Case 1: its pairs apart; Case 4: off its obstacles),
-over jittered starts on the three plants, with the control runs (docs/readings.md, "Options of ours for
-Cases 1 and 4").
+"""Cases 1, 2 and 4 as written and with options of ours (Cases 1 and 2: their pairs apart; Case 4: off its
+obstacles), over jittered starts on the three plants, with the control runs (docs/readings.md, "The smallest
+change of ours that keeps Case 2's pairs apart near the thesis' geometry" and "Options of ours for Cases 1
+and 4").
 
-    .venv/bin/python tools/cases_1_4_ours.py [--out out/cases_1_4_ours] [--seeds 0-19] [--jitter 0.25]
-                                             [--jobs 2] [--plants linear,nonlinear,mujoco] [--only NAME ...]
+    .venv/bin/python tools/thesis_cases_ours.py [--out out/thesis_cases_ours] [--seeds 0-19] [--jitter 0.25]
+                                                [--jobs 2] [--plants linear,nonlinear,mujoco] [--only NAME ...]
 
 Each variant is one `mjdmc campaign` (resumable: a finished campaign's folder is read, not flown again).
 Prints one row per variant and plant: runs safe by the campaign's verdict (every pair >= 2 r_s, no
@@ -13,7 +14,7 @@ pairs came inside it in how many runs; runs whose agents keep the thesis' 1.5 m 
 obstacle surface (Fig. 7.6) without touching one (clearance, minimum and median); the largest tilt
 (median, maximum over the runs); runs in which an agent flipped; the lowest altitude; runs completed;
 the median consensus time; the last time any avoidance row was active (latest over the runs); runs
-that failed.  About 25 minutes on 2 cores for the whole set.  Then, for Case 1 from the file's own starts
+that failed.  About an hour on 2 cores for the whole set.  Then, for Case 1 from the file's own starts
 on the linear model, as written and with ours: for each pair of neighbours, how long both were capped at once and their largest altitude
 difference meanwhile (as written the two take the same cap (5.12) and move in z as one).
 """
@@ -36,6 +37,7 @@ from mjdmc.run import load_scenario, simulate
 
 ROOT = Path(__file__).resolve().parents[1]
 CASE1_OURS = ("avoidance.evasion=[1, -1, 1, -1]", "avoidance.evasion_floor=0")
+CASE2_OURS = ("avoidance.rule=side", "control.tilt_limit=0.245")
 CASE4_OURS = ("avoidance.rule=side", "control.tilt_limit=0.245", "control.initial_input=hold",
               "avoidance.bound=prediction")
 #: name -> (scenario, duration [s] or None for the file's, overrides)
@@ -46,6 +48,11 @@ VARIANTS = {
     "case1 ours, no signs": ("thesis/case1", 120, CASE1_OURS[1:]),
     "case1 ours, u-(0) = hold": ("thesis/case1", 120, CASE1_OURS + ("control.initial_input=hold",)),
     "case1 as written, u-(0) = hold": ("thesis/case1", 120, ("control.initial_input=hold",)),
+    "case2 as written": ("thesis/case2", 120, ()),
+    "case2 ours": ("thesis/case2", 120, CASE2_OURS),
+    "case2 ours, side rule only": ("thesis/case2", 120, CASE2_OURS[:1]),
+    "case2 ours, tilt rows only": ("thesis/case2", 120, CASE2_OURS[1:]),
+    "case2 ours, rows on the prediction": ("thesis/case2", 120, CASE2_OURS + ("avoidance.bound=prediction",)),
     "case4 as written": ("thesis/case4", None, ()),
     "case4 ours": ("thesis/case4", None, CASE4_OURS),
     **{f"case4 ours without {dropped.split('=')[0]}": ("thesis/case4", None,
@@ -137,7 +144,7 @@ def capped_together(overrides: tuple[str, ...]) -> list[str]:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--out", type=Path, default=ROOT / "out" / "cases_1_4_ours")
+    parser.add_argument("--out", type=Path, default=ROOT / "out" / "thesis_cases_ours")
     parser.add_argument("--seeds", default="0-19")
     parser.add_argument("--jitter", type=float, default=0.25)
     parser.add_argument("--jobs", type=int, default=2)
