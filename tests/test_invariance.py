@@ -123,8 +123,8 @@ def test_a_zero_initial_input_makes_the_outcome_depend_on_where_the_origin_lies(
 
 @pytest.mark.parametrize("initial_input", ["zero", "hold"])
 def test_the_initial_input_decides_where_the_formation_ends(initial_input):
-    """The baseline shifted by SHIFT, 60 s on the linear model.  u^-(0) = 0: the feedback (4.1) regulates every
-    axis to the absolute zero and consensus over the undirected ring only shapes the team, so the formation ends
+    """The baseline shifted by SHIFT, 60 s on the linear model.  u^-(0) = 0: the feedback (4.1) regulates x, y
+    and psi to the absolute zero and consensus over the undirected ring only shapes the team, so the formation ends
     centred on the origin with psi = 0 wherever it started (the thesis' yaw "converged to a value of 0 radians"
     from starts of mean 0.25 rad, Figs. 6.9, 6.13).  u^-(0) = hold: each agent's start is an equilibrium, the
     consensus keeps the team's mean, so the formation ends centred on the starts' centroid with psi at their

@@ -4,8 +4,9 @@ thesis' models (3.26)-(3.30) are points, MuJoCo's quads are bodies that collide;
     .venv/bin/python tools/agent_contacts.py [thesis/baseline] [--duration 10] [--set KEY=VALUE ...]
 
 "Without" flies a copy of `models/quad.xml` whose collision geoms take contype 2, conaffinity 1: the quads
-still rest on the ground and hit obstacles (contype 1), but pass through each other.  Prints per run the
-closest distance between the centres of each pair and when, the contacts between quads, the largest tilt.
+still rest on the ground and hit obstacles (contype 1), but pass through each other (the run stops with an
+error if they do not).  Prints per run the closest distance between the centres of each pair and when, the
+physics steps with a contact between quads and which pairs touched from when, the largest tilt.
 """
 
 from __future__ import annotations
@@ -18,7 +19,8 @@ from pathlib import Path
 
 import mjdmc.plant.scene as scene_module
 from mjdmc.resources import resolve_scenario
-from mjdmc.run import load_scenario, simulate
+from mjdmc.flight import Flight
+from mjdmc.run import load_scenario
 
 COLLISION_CLASS = re.compile(r'(<default class="collision">\s*<geom )contype="1" conaffinity="1"')
 
@@ -39,14 +41,21 @@ def fly(scenario_name: str, overrides: list[str], robot: Path | None) -> str:
     if robot is not None:  # every scene this run builds takes the copy
         scene_module.build_scene = lambda config, quad=None: build(dataclasses.replace(config, quad_xml=robot), quad)
     try:
-        result = simulate(load_scenario(resolve_scenario(scenario_name), ["plant=mujoco", *overrides]))
+        flight = Flight(load_scenario(resolve_scenario(scenario_name), ["plant=mujoco", *overrides]))
+        flight.reset()
+        while not flight.done:
+            flight.step()
     finally:
         scene_module.build_scene = build
-    m = result.metrics
+    m, counts = flight.result().metrics, flight.plant.contacts.counts
+    if robot is not None and counts.quad_steps:
+        raise SystemExit(f"{robot}: the quads still collided ({counts.quad_steps} physics steps)")
     pairs = ", ".join(f"{pair} {d:.3f} m at {m['pair_min_time_s'][pair]:.2f} s"
                       for pair, d in sorted(m["pair_min_distance_m"].items(), key=lambda item: item[1]))
-    return (f"{'with' if robot is None else 'without'} contacts between quads: {pairs}; quad contacts "
-            f"{m['quad_contacts']}, tilt {max(m['max_abs_roll_rad'], m['max_abs_pitch_rad']):.3f} rad")
+    touching = ", ".join(f"Q{i}-{j} from {t:.3f} s" for (i, j), t in sorted(counts.quad_first.items())) or "none"
+    return (f"{'with' if robot is None else 'without'} contacts between quads: closest {pairs}; physics steps "
+            f"with a contact between quads {counts.quad_steps} (pairs that touched: {touching}); tilt "
+            f"{max(m['max_abs_roll_rad'], m['max_abs_pitch_rad']):.3f} rad")
 
 
 def main() -> None:

@@ -14,9 +14,10 @@ pairs came inside it in how many runs; runs whose agents keep the thesis' 1.5 m 
 obstacle surface (Fig. 7.6) without touching one (clearance, minimum and median); the largest tilt
 (median, maximum over the runs); runs in which an agent flipped; the lowest altitude; runs completed;
 the median consensus time; the last time any avoidance row was active (latest over the runs); runs
-that failed.  About an hour on 2 cores for the whole set.  Then, for Case 1 from the file's own starts
-on the linear model, as written and with ours: for each pair of neighbours, how long both were capped at once and their largest altitude
-difference meanwhile (as written the two take the same cap (5.12) and move in z as one).
+that failed.  About 45 minutes on 2 cores for the whole set.  Then, for Case 1 from the file's own
+starts on the linear model, as written and with ours: for each pair of neighbours, how long both were
+capped at once and their largest altitude difference meanwhile (as written the two take the same cap
+(5.12) and move in z as one).
 """
 
 from __future__ import annotations
