@@ -12,8 +12,9 @@ written, and a mirror that keeps the axes' signs (x and y swapped) agrees to 1e-
 
 Under the package's readings.  The thesis files' u^-(0) = 0 is not invariant: with no MPC input at the
 first step the state feedback u_f = -K x regulates to the origin, so a shifted scenario starts with another
-pull (Case 2 shifted by SHIFT tilts 0.57 rad against 0.16 unshifted), and the formation ends centred on the
-origin with psi = 0 wherever it started (the last two tests)."""
+pull (Case 2 shifted by SHIFT tilts 0.57 rad against 0.16 unshifted) and the formation ends centred on the
+origin with psi = 0 wherever it started (the two tests after the Cases').  The options of ours for Cases 2
+and 4 fly the same turned, and Case 4's (on u^-(0) = hold) shifted too (the last test)."""
 
 import copy
 import tomllib
@@ -140,3 +141,21 @@ def test_the_initial_input_decides_where_the_formation_ends(initial_input):
     assert np.linalg.norm(starts[:, :2].mean(axis=0)) > 40.0  # far from the origin
     np.testing.assert_allclose(centre, expected_centre, atol=0.01)
     np.testing.assert_allclose(yaw, expected_yaw, atol=1e-3)
+
+
+#: the options of ours that keep Case 2's pairs apart and Case 4 off its spheres (docs/readings.md)
+OURS = {"case2": {"control": {"tilt_limit": 0.245}, "avoidance": {"rule": "side"}},
+        "case4": {"control": {"tilt_limit": 0.245, "initial_input": "hold"},
+                  "avoidance": {"rule": "side", "bound": "prediction"}}}
+
+
+@pytest.mark.parametrize("name, turn", [("case4", False), ("case4", True), ("case2", True)],
+                         ids=["case4-shifted", "case4-turned", "case2-turned"])
+def test_the_options_of_ours_fly_the_same_wherever_their_geometry_lies(name, turn):
+    """Case 4's options (on u^-(0) = hold) shifted or turned, Case 2's (on the file's u^-(0) = 0) turned:
+    the side rule faces the other body whichever way the axes point, and the tilt rows bound roll and
+    pitch alike.  (Case 2's shifted is not: u^-(0) = 0, above.)"""
+    tree = _tree(name, package=False)
+    for section, values in OURS[name].items():
+        tree[section].update(values)
+    _agree(_outcome(tree), _outcome(_moved(tree, turn, np.zeros(2) if turn else SHIFT)), OUTCOME_TOLERANCE)
