@@ -13,8 +13,10 @@ written, and a mirror that keeps the axes' signs (x and y swapped) agrees to 1e-
 Under the package's readings.  The thesis files' u^-(0) = 0 is not invariant: with no MPC input at the
 first step the state feedback u_f = -K x regulates to the origin, so a shifted scenario starts with another
 pull (Case 2 shifted by SHIFT tilts 0.57 rad against 0.16 unshifted) and the formation ends centred on the
-origin with psi = 0 wherever it started (the two tests after the Cases').  The options of ours for Cases 2
-and 4 fly the same turned, and Case 4's (on u^-(0) = hold) shifted too (the last test)."""
+origin with psi = 0 wherever it started (the test of a zero initial input and
+`test_the_initial_input_decides_where_the_formation_ends`).  The options of ours for Cases 2
+and 4 fly the same turned, and Case 4's (on u^-(0) = hold) shifted too, over 12 s
+(`test_the_options_of_ours_fly_the_same_wherever_their_geometry_lies`)."""
 
 import copy
 import tomllib

@@ -27,7 +27,6 @@ import time
 from pathlib import Path
 
 import mujoco
-import numpy as np
 from dm_control import mjcf
 
 from mjdmc.apps.bench import machine, markers, update_markdown

@@ -74,8 +74,8 @@ def main() -> None:
     args = parser.parse_args()
     what = "mujoco" if args.mujoco_alone else "loop"
     new_control = dict(item.split("=", 1) for item in args.new_control)
-    print(f"| scene | N | old wall [s] (× real time) | new wall [s] (× real time) | new / old | "
-          f"min pair old / new [m] | softened problems old / new |")
+    print("| scene | N | old wall [s] (× real time) | new wall [s] (× real time) | new / old | "
+          "min pair old / new [m] | softened problems old / new |")
     print("|---|---|---|---|---|---|---|")
     for scene in args.scenes:
         for n in args.agents:
