@@ -1,7 +1,7 @@
 """Cases 1, 2 and 4 as written and with options of ours (Cases 1 and 2: their pairs apart; Case 4: off its
 obstacles), over jittered starts on the three plants, with the control runs (docs/readings.md, "The smallest
 change of ours that keeps Case 2's pairs apart near the thesis' geometry" and "Options of ours for Cases 1
-and 4").
+and 4"), and for reference the package's own separating rule (not the thesis' method) on the same starts.
 
     .venv/bin/python tools/thesis_cases_ours.py [--out out/thesis_cases_ours] [--seeds 0-19] [--jitter 0.25]
                                                 [--jobs 2] [--plants linear,nonlinear,mujoco] [--only NAME ...]
@@ -39,6 +39,7 @@ from mjdmc.run import load_scenario, simulate
 ROOT = Path(__file__).resolve().parents[1]
 CASE1_OURS = ("avoidance.evasion=[1, -1, 1, -1]", "avoidance.evasion_floor=0")
 CASE2_OURS = ("avoidance.rule=side", "control.tilt_limit=0.245")
+SEPARATING = ("avoidance.method=separating", "control.initial_input=hold", "avoidance.bound=prediction")
 CASE4_OURS = ("avoidance.rule=side", "control.tilt_limit=0.245", "control.initial_input=hold",
               "avoidance.bound=prediction")
 #: name -> (scenario, duration [s] or None for the file's, overrides)
@@ -54,8 +55,12 @@ VARIANTS = {
     "case2 ours, side rule only": ("thesis/case2", 120, CASE2_OURS[:1]),
     "case2 ours, tilt rows only": ("thesis/case2", 120, CASE2_OURS[1:]),
     "case2 ours, rows on the prediction": ("thesis/case2", 120, CASE2_OURS + ("avoidance.bound=prediction",)),
+    # not the thesis' method: the package's own rule on Case 2's starts, for reference
+    "case2's starts, separating rule": ("thesis/case2", 120, SEPARATING),
     "case4 as written": ("thesis/case4", None, ()),
     "case4 ours": ("thesis/case4", None, CASE4_OURS),
+    # not the thesis' method: the package's own rule on Case 4's starts and spheres, for reference
+    "case4's starts, separating rule": ("thesis/case4", None, SEPARATING),
     **{f"case4 ours without {dropped.split('=')[0]}": ("thesis/case4", None,
                                                       tuple(o for o in CASE4_OURS if o != dropped))
        for dropped in CASE4_OURS},
